@@ -1,0 +1,86 @@
+"""The part every classifier backend shares: preprocess, one forward pass, softmax, top-k.
+
+A backend only supplies :meth:`BatchClassifier.forward` (float32 NCHW batch → logits); the
+crop handling and the post-processing are identical across torch and ONNX Runtime, so their
+outputs differ only by what the networks compute.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lcfusion.core.preprocessing import (
+    Float32Array,
+    ModelSpec,
+    preprocess_batch,
+    softmax,
+    top_k_predictions,
+)
+from lcfusion.core.types import Prediction, UInt8Image
+from lcfusion.errors import ClassifierError
+
+__all__ = ["BatchClassifier"]
+
+
+class BatchClassifier(ABC):
+    """Implements the :class:`~lcfusion.core.ports.Classifier` port over a batch forward pass.
+
+    Attributes:
+        forward_calls: how many forward passes have run (one per non-empty ``classify``).
+    """
+
+    def __init__(self, spec: ModelSpec) -> None:
+        self._spec = spec
+        self.forward_calls = 0
+
+    @property
+    def name(self) -> str:
+        """The model name of the spec, e.g. ``"efficientnet_lite0"``."""
+        return self._spec.name
+
+    @property
+    def labels(self) -> Sequence[str]:
+        """The class names, indexed by output unit."""
+        return self._spec.labels
+
+    @property
+    def spec(self) -> ModelSpec:
+        """The model's name, labels and preprocessing."""
+        return self._spec
+
+    @property
+    @abstractmethod
+    def backend(self) -> str:
+        """The inference engine: ``"torch"`` or ``"onnx"``."""
+
+    @property
+    @abstractmethod
+    def device(self) -> str:
+        """Where the network runs: ``"cpu"`` or ``"cuda"``."""
+
+    @abstractmethod
+    def forward(self, batch: Float32Array) -> NDArray[np.floating]:
+        """Run the network once on a float32 NCHW batch; returns (N, n_classes) logits."""
+
+    def probabilities(self, crops: Sequence[UInt8Image]) -> NDArray[np.float64]:
+        """(N, n_classes) softmax probabilities of RGB uint8 crops, from one forward pass."""
+        if len(crops) == 0:
+            return np.zeros((0, self._spec.n_classes), dtype=np.float64)
+        batch = preprocess_batch(crops, self._spec.preprocessing)
+        self.forward_calls += 1
+        logits = self.forward(batch)
+        expected = (len(crops), self._spec.n_classes)
+        if logits.shape != expected:
+            raise ClassifierError(
+                f"{self.backend} model {self.name!r} returned shape {logits.shape}, "
+                f"expected {expected} (batch, classes)"
+            )
+        return softmax(logits, axis=1)
+
+    def classify(self, crops: Sequence[UInt8Image], top_k: int = 5) -> list[Prediction]:
+        """Classify every crop in one batch; ``len(result) == len(crops)``."""
+        return top_k_predictions(self.probabilities(crops), self._spec.labels, top_k)

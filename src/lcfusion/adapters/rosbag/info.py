@@ -1,0 +1,154 @@
+"""What a bag holds (``lcfusion bag-info``) and which topics lcfusion would use.
+
+Topic auto-detection by type: the LaserScan topic with the most messages; a raw
+``sensor_msgs/Image`` topic before a ``CompressedImage`` one (most messages first); the
+``CameraInfo`` topic beside the chosen image topic (same namespace) or else the busiest one.
+Any choice can be overridden by name; an override naming a missing topic or one of the wrong
+type is a :class:`~lcfusion.errors.BagError`.
+"""
+
+from __future__ import annotations
+
+import posixpath
+from dataclasses import dataclass
+
+from lcfusion.adapters.rosbag.convert import stamp_of
+from lcfusion.adapters.rosbag.reader import (
+    CAMERA_INFO_TYPE,
+    COMPRESSED_IMAGE_TYPE,
+    IMAGE_TYPE,
+    ODOMETRY_TYPE,
+    SCAN_TYPE,
+    TF_TYPES,
+    BagReader,
+    TopicSummary,
+    ros1_type_name,
+)
+from lcfusion.errors import BagError
+
+__all__ = ["TopicSelection", "bag_info", "select_topics"]
+
+
+@dataclass(frozen=True)
+class TopicSelection:
+    """The topics lcfusion reads from a bag (``None``: the bag has none of that kind)."""
+
+    scan: str | None
+    image: str | None
+    camera_info: str | None
+    odometry: str | None
+    tf: tuple[str, ...]
+
+    def as_dict(self) -> dict[str, str | None]:
+        """The ``selected`` block of ``bag-info --json``."""
+        return {"scan": self.scan, "image": self.image, "camera_info": self.camera_info}
+
+
+def _check_override(reader: BagReader, name: str, allowed: tuple[str, ...], what: str) -> str:
+    by_name = {t.name: t for t in reader.topics()}
+    if name not in by_name:
+        raise BagError(f"{what} topic '{name}' is not in {reader.path}; topics: {sorted(by_name)}")
+    if by_name[name].msgtype not in allowed:
+        raise BagError(
+            f"{what} topic '{name}' has type {ros1_type_name(by_name[name].msgtype)}, expected "
+            f"{' or '.join(ros1_type_name(a) for a in allowed)}"
+        )
+    return name
+
+
+def _first(topics: list[TopicSummary]) -> str | None:
+    return topics[0].name if topics else None
+
+
+def select_topics(
+    reader: BagReader,
+    scan_topic: str | None = None,
+    image_topic: str | None = None,
+    camera_info_topic: str | None = None,
+) -> TopicSelection:
+    """Pick the topics to read (auto-detected by type unless named)."""
+    image_types = (IMAGE_TYPE, COMPRESSED_IMAGE_TYPE)
+    scan = (
+        _check_override(reader, scan_topic, (SCAN_TYPE,), "scan")
+        if scan_topic
+        else _first(reader.topics_of_type(SCAN_TYPE))
+    )
+    if image_topic:
+        image: str | None = _check_override(reader, image_topic, image_types, "image")
+    else:
+        image = _first(reader.topics_of_type(IMAGE_TYPE)) or _first(
+            reader.topics_of_type(COMPRESSED_IMAGE_TYPE)
+        )
+    if camera_info_topic:
+        info: str | None = _check_override(
+            reader, camera_info_topic, (CAMERA_INFO_TYPE,), "camera_info"
+        )
+    else:
+        candidates = reader.topics_of_type(CAMERA_INFO_TYPE)
+        info = _first(candidates)
+        if image is not None:
+            namespace = posixpath.dirname(image.removesuffix("/compressed"))
+            beside = [t for t in candidates if posixpath.dirname(t.name) == namespace]
+            info = _first(beside) or info
+    tf = tuple(t.name for t in reader.topics_of_type(*TF_TYPES))
+    return TopicSelection(scan, image, info, _first(reader.topics_of_type(ODOMETRY_TYPE)), tf)
+
+
+def bag_info(reader: BagReader, selection: TopicSelection | None = None) -> dict[str, object]:
+    """The ``bag-info --json`` record of an open bag (one streaming pass over its messages).
+
+    ``rate_hz`` is ``(count − 1) / span`` of the header stamps when the topic's messages have a
+    header with non-zero stamps, else of the log times (``rate_source`` says which); ``None``
+    for a topic with a single message. ``start``/``end`` are log times (seconds since the
+    epoch).
+    """
+    chosen = selection if selection is not None else select_topics(reader)
+    spans: dict[str, list[float]] = {}  # topic -> [first, last, count] per time base
+    header_spans: dict[str, list[float]] = {}
+    undecodable: dict[str, int] = {}
+    for message in reader.messages():
+        _extend(spans, message.topic, message.log_time_s)
+        try:
+            decoded = message.decode()
+        except BagError:
+            undecodable[message.topic] = undecodable.get(message.topic, 0) + 1
+            continue
+        try:
+            stamp = stamp_of(decoded)
+        except AttributeError:  # no header (TF, marker arrays): log times only
+            continue
+        if stamp > 0.0:
+            _extend(header_spans, message.topic, stamp)
+    topics = []
+    for topic in reader.topics():
+        use_header = topic.name in header_spans and header_spans[topic.name][2] == topic.count
+        first, last, n = (header_spans if use_header else spans).get(topic.name, [0.0, 0.0, 0])
+        rate = (n - 1) / (last - first) if n > 1 and last > first else None
+        entry: dict[str, object] = {
+            "name": topic.name,
+            "type": ros1_type_name(topic.msgtype),
+            "count": topic.count,
+            "rate_hz": rate,
+            "rate_source": "header" if use_header else "log",
+        }
+        if undecodable.get(topic.name):
+            entry["undecodable"] = undecodable[topic.name]
+        topics.append(entry)
+    return {
+        "path": str(reader.path),
+        "topics": topics,
+        "start": reader.start_s,
+        "end": reader.end_s,
+        "duration_s": reader.end_s - reader.start_s,
+        "message_count": reader.message_count,
+        "selected": chosen.as_dict(),
+        "reader": "rosbag1.Reader + ROS1 Noetic typestore" if reader.fallback else "AnyReader",
+    }
+
+
+def _extend(spans: dict[str, list[float]], topic: str, t: float) -> None:
+    span = spans.get(topic)
+    if span is None:
+        spans[topic] = [t, t, 1]
+    else:
+        span[0], span[1], span[2] = min(span[0], t), max(span[1], t), span[2] + 1

@@ -1,0 +1,31 @@
+"""The embedded MuJoCo simulator: scenarios, the MJCF world, and the simulated robot.
+
+``scenario`` and ``world`` are pure Python (no MuJoCo import); MuJoCo is imported when a
+:class:`~lcfusion.adapters.sim.simulator.MujocoSimulator` is created, with a headless GL
+backend (``MUJOCO_GL=egl``, OSMesa as a fallback) chosen before the import.
+"""
+
+from __future__ import annotations
+
+from lcfusion.adapters.sim.scenario import (
+    DEFAULT_SCENARIO,
+    Scenario,
+    list_scenarios,
+    load_scenario,
+    parse_scenario,
+)
+from lcfusion.adapters.sim.simulator import MujocoSimulator, camera_model_for, integrate_pose
+from lcfusion.adapters.sim.world import build_world, laser_to_camera_extrinsic
+
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "MujocoSimulator",
+    "Scenario",
+    "build_world",
+    "camera_model_for",
+    "integrate_pose",
+    "laser_to_camera_extrinsic",
+    "list_scenarios",
+    "load_scenario",
+    "parse_scenario",
+]

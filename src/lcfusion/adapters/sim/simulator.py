@@ -1,0 +1,356 @@
+"""The MuJoCo simulator: a kinematic differential-drive robot with a laser and a camera.
+
+:class:`MujocoSimulator` implements three ports at once — :class:`~lcfusion.core.ports.SensorSource`
+(``read``), :class:`~lcfusion.core.ports.RobotBase` (``send``) and
+:class:`~lcfusion.core.ports.Clock` (``now``/``sleep`` in simulation seconds) — so the app layer
+cannot tell it from a robot.
+
+Time only moves when the caller lets it: ``sleep(dt)`` drives the robot with the last command
+for ``dt`` sim seconds, and ``read()`` advances to the next laser tick that has not been read
+yet (ticks at ``laser.rate_hz``) and returns that scan, with a freshly rendered image on the
+ticks where the camera (``camera.rate_hz``) fires and ``image=None`` otherwise. Ticks passed
+over by a long ``sleep`` are skipped, as a live sensor's messages would be.
+
+The robot is kinematic: its pose follows the commanded (v, ω) exactly, integrated about the
+instantaneous centre of curvature, and is written into the robot's free joint; MuJoCo's
+collision detection then reports contacts with walls, obstacles and objects. Odometry equals
+the ground truth (no slip is simulated); both are in ``SensorFrame.extras``.
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import math
+import os
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from lcfusion.adapters.sim.scenario import Scenario
+from lcfusion.adapters.sim.world import (
+    CAMERA_NAME,
+    LASER_SITE,
+    ROBOT_BODY,
+    ROBOT_COLLIDER,
+    build_world,
+    laser_to_camera_extrinsic,
+)
+from lcfusion.core.types import (
+    CameraModel,
+    Extrinsic,
+    FloatArray,
+    LaserScan,
+    Pose2D,
+    SensorFrame,
+    Twist,
+    UInt8Image,
+)
+from lcfusion.errors import SimulationError
+
+__all__ = ["MujocoSimulator", "camera_model_for", "import_mujoco", "integrate_pose"]
+
+#: Tolerance when comparing sim times, seconds (ticks are computed from integer counts).
+_TIME_EPS_S = 1e-9
+
+
+def import_mujoco() -> ModuleType:
+    """Import MuJoCo with a headless OpenGL backend chosen first (EGL, else OSMesa).
+
+    ``MUJOCO_GL`` must be set before ``mujoco`` is imported; an explicit user setting wins.
+    """
+    if "MUJOCO_GL" not in os.environ:
+        use_osmesa = ctypes.util.find_library("EGL") is None and ctypes.util.find_library("OSMesa")
+        os.environ["MUJOCO_GL"] = "osmesa" if use_osmesa else "egl"
+    try:
+        import mujoco
+    except ImportError as err:
+        msg = "the simulator needs MuJoCo: pip install 'lcfusion[sim]'"
+        raise SimulationError(msg) from err
+    return mujoco
+
+
+def camera_model_for(width_px: int, height_px: int, fovy_deg: float, frame_id: str) -> CameraModel:
+    """The pinhole model of a MuJoCo camera: fy from the vertical field of view, square pixels.
+
+    fy = fx = (H / 2) / tan(fovy / 2); the principal point is the image centre in OpenCV's
+    pixel-centre convention, ((W − 1) / 2, (H − 1) / 2). No distortion.
+    """
+    focal = (height_px / 2.0) / math.tan(math.radians(fovy_deg) / 2.0)
+    return CameraModel.from_intrinsics(
+        focal, focal, (width_px - 1) / 2.0, (height_px - 1) / 2.0, width_px, height_px,
+        frame_id=frame_id,
+    )
+
+
+def integrate_pose(pose: Pose2D, command: Twist, dt_s: float) -> Pose2D:
+    """Exact differential-drive motion for ``dt_s`` seconds at constant (v, ω).
+
+    About the instantaneous centre of curvature, radius R = v/ω:
+    x' = x + R(sin(θ + ωdt) − sin θ), y' = y − R(cos(θ + ωdt) − cos θ); the straight-line
+    limit (|ω·dt| tiny) uses the second-order expansion instead of dividing by ω.
+    """
+    v, w = command.linear_mps, command.angular_radps
+    theta = pose.theta_rad
+    dtheta = w * dt_s
+    if abs(dtheta) < 1e-9:
+        dx = v * dt_s * (math.cos(theta) - 0.5 * dtheta * math.sin(theta))
+        dy = v * dt_s * (math.sin(theta) + 0.5 * dtheta * math.cos(theta))
+    else:
+        radius = v / w
+        dx = radius * (math.sin(theta + dtheta) - math.sin(theta))
+        dy = -radius * (math.cos(theta + dtheta) - math.cos(theta))
+    new_theta = math.atan2(math.sin(theta + dtheta), math.cos(theta + dtheta))
+    return Pose2D(pose.x_m + dx, pose.y_m + dy, new_theta)
+
+
+class MujocoSimulator:
+    """A scenario running in MuJoCo, behind the SensorSource, RobotBase and Clock ports.
+
+    Args:
+        scenario: the validated scenario.
+        seed: seed of the laser noise; defaults to the scenario's ``seed``.
+        render: render camera images (needs an OpenGL backend); ``False`` gives laser-only
+            frames, which works without any GL.
+        duration_s: ``read()`` returns ``None`` once sim time passes this many seconds
+            (default: the scenario's mission time limit).
+
+    Raises:
+        SimulationError: MuJoCo is missing, the world does not compile, or no renderer can
+            be created.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        seed: int | None = None,
+        render: bool = True,
+        duration_s: float | None = None,
+    ) -> None:
+        self._mj = import_mujoco()
+        mj = self._mj
+        self.scenario = scenario
+        world = build_world(scenario)
+        try:
+            self._model = mj.MjModel.from_xml_string(world.xml, world.assets)
+        except ValueError as err:
+            msg = f"scenario {scenario.name!r} does not compile in MuJoCo: {err}"
+            raise SimulationError(msg) from err
+        self._data = mj.MjData(self._model)
+        self._rng = np.random.default_rng(scenario.seed if seed is None else seed)
+        self._duration_s = scenario.mission.time_limit_s if duration_s is None else duration_s
+        self._robot_body = mj.mj_name2id(self._model, mj.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+        self._collider = mj.mj_name2id(self._model, mj.mjtObj.mjOBJ_GEOM, ROBOT_COLLIDER)
+        self._laser_site = mj.mj_name2id(self._model, mj.mjtObj.mjOBJ_SITE, LASER_SITE)
+        self._geom_names = [
+            mj.mj_id2name(self._model, mj.mjtObj.mjOBJ_GEOM, i) or f"geom_{i}"
+            for i in range(self._model.ngeom)
+        ]
+        laser = scenario.laser
+        self._bearings = np.radians(
+            -laser.fov_deg / 2.0 + laser.resolution_deg * np.arange(laser.n_beams)
+        )
+        self._laser_dt = 1.0 / laser.rate_hz
+        self._camera_dt = 1.0 / scenario.camera.rate_hz
+        self._camera = camera_model_for(
+            scenario.camera.width_px, scenario.camera.height_px, scenario.camera.fovy_deg,
+            "camera_optical",
+        )
+        self._extrinsic = laser_to_camera_extrinsic(scenario.camera)
+        self._renderer: Any = None
+        if render:
+            try:
+                self._renderer = mj.Renderer(
+                    self._model, scenario.camera.height_px, scenario.camera.width_px
+                )
+            except Exception as err:  # the GL backends raise assorted error types
+                msg = (
+                    f"cannot create a MuJoCo renderer with MUJOCO_GL={os.environ['MUJOCO_GL']!r}"
+                    f" ({type(err).__name__}: {err}); try MUJOCO_GL=egl or MUJOCO_GL=osmesa, or "
+                    "run without the camera"
+                )
+                raise SimulationError(msg) from err
+        start = scenario.robot.start
+        self._pose = Pose2D(start.x_m, start.y_m, start.theta_rad)
+        self._command = Twist()
+        self._time_s = 0.0
+        self._next_laser_tick = 0
+        self._next_camera_time_s = 0.0
+        self._in_contact = False
+        self._collisions = 0
+        self._contact_geoms: set[str] = set()
+        self._apply_pose()
+
+    @property
+    def camera_model(self) -> CameraModel:
+        """Intrinsics of the rendered images (exact: derived from the MuJoCo camera)."""
+        return self._camera
+
+    @property
+    def extrinsic(self) -> Extrinsic:
+        """The true laser→camera-optical extrinsic of the simulated robot."""
+        return self._extrinsic
+
+    @property
+    def true_pose(self) -> Pose2D:
+        """Ground-truth robot pose in the world frame (metres, radians)."""
+        return self._pose
+
+    @property
+    def collisions(self) -> int:
+        """Number of collision events so far (a contact that starts counts once)."""
+        return self._collisions
+
+    @property
+    def contact_geoms(self) -> frozenset[str]:
+        """Names of every geom the robot has touched so far."""
+        return frozenset(self._contact_geoms)
+
+    @property
+    def mj_model(self) -> Any:
+        """The compiled ``mujoco.MjModel`` (for tests and advanced use; do not edit it)."""
+        return self._model
+
+    @property
+    def mj_data(self) -> Any:
+        """The ``mujoco.MjData`` holding the current state."""
+        return self._data
+
+    @property
+    def laser_period_s(self) -> float:
+        """Time between laser ticks, seconds."""
+        return self._laser_dt
+
+    def now(self) -> float:
+        """Current simulation time, seconds since the start."""
+        return self._time_s
+
+    def sleep(self, seconds: float) -> None:
+        """Drive the robot with the current command for ``seconds`` sim seconds."""
+        if seconds < 0.0 or not math.isfinite(seconds):
+            msg = f"sleep needs a finite non-negative duration, got {seconds} s"
+            raise SimulationError(msg)
+        self._advance_to(self._time_s + seconds)
+
+    def send(self, command: Twist) -> None:
+        """Command a body-frame velocity (m/s forward, rad/s CCW) until the next command."""
+        if not (math.isfinite(command.linear_mps) and math.isfinite(command.angular_radps)):
+            msg = f"velocity command must be finite, got {command}"
+            raise SimulationError(msg)
+        self._command = command
+
+    def read(self) -> SensorFrame | None:
+        """The next laser tick's frame (with an image when the camera fires), or ``None``.
+
+        ``None`` once sim time would pass the run's duration.
+        """
+        tick_time = self._next_laser_tick * self._laser_dt
+        if tick_time < self._time_s - _TIME_EPS_S:
+            self._next_laser_tick = math.ceil(self._time_s / self._laser_dt - 1e-6)
+            tick_time = self._next_laser_tick * self._laser_dt
+        if tick_time > self._duration_s + _TIME_EPS_S:
+            return None
+        self._advance_to(tick_time)
+        self._next_laser_tick += 1
+        scan = self.scan()
+        image: UInt8Image | None = None
+        image_stamp: float | None = None
+        if self._renderer is not None and tick_time >= self._next_camera_time_s - _TIME_EPS_S:
+            image = self.render()
+            image_stamp = tick_time
+            periods = math.floor((tick_time + _TIME_EPS_S) / self._camera_dt) + 1
+            self._next_camera_time_s = periods * self._camera_dt
+        extras: dict[str, object] = {
+            "true_pose": self._pose,
+            "collisions": self._collisions,
+            "in_collision": self._in_contact,
+            "command": self._command,
+        }
+        return SensorFrame(
+            stamp_s=tick_time,
+            scan=scan,
+            image=image,
+            image_stamp_s=image_stamp,
+            pose=self._pose,
+            twist=self._command,
+            extras=extras,
+        )
+
+    def scan(self) -> LaserScan:
+        """A laser scan at the current pose and time (one ray per beam, with noise)."""
+        mj = self._mj
+        laser = self.scenario.laser
+        origin = np.array(self._data.site_xpos[self._laser_site], dtype=np.float64)
+        angles = self._pose.theta_rad + self._bearings
+        directions = np.zeros((angles.size, 3))
+        directions[:, 0] = np.cos(angles)
+        directions[:, 1] = np.sin(angles)
+        geom_ids = np.full(angles.size, -1, dtype=np.int32)
+        distances = np.full(angles.size, -1.0)
+        mj.mj_multiRay(
+            self._model, self._data, origin, directions.reshape(-1), None, 1,
+            self._robot_body, geom_ids, distances, None, angles.size, laser.range_max_m,
+        )
+        ranges: FloatArray = np.where(
+            (distances >= 0.0) & (distances <= laser.range_max_m), distances, np.inf
+        )
+        if laser.noise_std_m > 0.0:
+            ranges = ranges + self._rng.normal(0.0, laser.noise_std_m, ranges.size)
+        return LaserScan(
+            stamp_s=self._time_s,
+            frame_id="laser",
+            angle_min_rad=float(self._bearings[0]),
+            angle_increment_rad=math.radians(laser.resolution_deg),
+            range_min_m=laser.range_min_m,
+            range_max_m=laser.range_max_m,
+            ranges_m=ranges,
+        )
+
+    def render(self) -> UInt8Image:
+        """The camera image at the current pose (RGB, uint8, H×W×3)."""
+        if self._renderer is None:
+            msg = "this simulator was created with render=False"
+            raise SimulationError(msg)
+        self._renderer.update_scene(self._data, camera=CAMERA_NAME)
+        image: UInt8Image = np.array(self._renderer.render(), dtype=np.uint8)
+        return image
+
+    def close(self) -> None:
+        """Release the renderer's GL context."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def _advance_to(self, target_s: float) -> None:
+        # Sub-steps no longer than a laser period keep collision checks from tunnelling.
+        while self._time_s < target_s - _TIME_EPS_S:
+            dt = min(self._laser_dt, target_s - self._time_s)
+            self._pose = integrate_pose(self._pose, self._command, dt)
+            self._time_s += dt
+            self._apply_pose()
+        self._time_s = max(self._time_s, target_s)
+
+    def _apply_pose(self) -> None:
+        mj = self._mj
+        half = self._pose.theta_rad / 2.0
+        self._data.qpos[:7] = [
+            self._pose.x_m, self._pose.y_m, 0.0, math.cos(half), 0.0, 0.0, math.sin(half),
+        ]
+        self._data.qvel[:] = 0.0
+        mj.mj_forward(self._model, self._data)
+        touching = False
+        for contact in self._data.contact[: self._data.ncon]:
+            pair = (int(contact.geom1), int(contact.geom2))
+            if self._collider in pair and contact.dist < 0.0:
+                other = pair[1] if pair[0] == self._collider else pair[0]
+                self._contact_geoms.add(self._geom_names[other])
+                touching = True
+        if touching and not self._in_contact:
+            self._collisions += 1
+        self._in_contact = touching
+
+    def __enter__(self) -> MujocoSimulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,1 @@
+"""Application layer: configuration, the composition root, the pipeline, missions and the CLI."""

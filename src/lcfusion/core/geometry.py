@@ -1,0 +1,213 @@
+"""Geometry: scan → Cartesian points, laser → camera transform, projection to pixels.
+
+Frames are those of :mod:`lcfusion.core.types`: the laser frame (X forward, Y left, Z up),
+the camera optical frame (Z forward, X right, Y down) and the thesis camera frame (laser axes,
+shifted by the thesis' translation T).
+
+Two projection conventions are supported (:class:`~lcfusion.core.types.ProjectionConvention`):
+
+* ``OPTICAL`` — OpenCV's pinhole model with distortion, points in the optical frame:
+  u = fx·x'' + cx, v = fy·y'' + cy with (x'', y'') the distorted (X/Z, Y/Z).
+* ``THESIS`` — the thesis' equations 3.4–3.5, points in the thesis camera frame:
+  px = W − (Y·fx/X + cx), py = H − (Z·fy/X + cy).
+
+They are related exactly: with x_opt = −Y, y_opt = −Z, z_opt = X the optical model gives
+u = cx − fx·Y/X, so px = u + (W − 2·cx) and py = v + (H − 2·cy). The thesis' model is the
+standard one with its principal point reflected to (W − cx, H − cy); the two coincide when the
+principal point is the image centre. Lens distortion, which the thesis' equations omit, is
+applied to the optical coordinates before that shift.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from lcfusion.core.types import (
+    BoolArray,
+    CameraModel,
+    DistortionModel,
+    Extrinsic,
+    FloatArray,
+    LaserPoints,
+    LaserScan,
+    ProjectionConvention,
+)
+
+__all__ = [
+    "Projection",
+    "distortion_valid_radius",
+    "laser_to_camera",
+    "optical_from_thesis",
+    "project_points",
+    "scan_to_points",
+    "valid_beam_mask",
+]
+
+#: Points closer than this to the camera plane (metres along the viewing axis) count as behind.
+MIN_DEPTH_M = 1e-6
+
+
+def valid_beam_mask(scan: LaserScan) -> BoolArray:
+    """(N,) bool: beams whose range is finite and inside [range_min_m, range_max_m]."""
+    r = scan.ranges_m
+    with np.errstate(invalid="ignore"):
+        mask: BoolArray = np.isfinite(r) & (r >= scan.range_min_m) & (r <= scan.range_max_m)
+    return mask
+
+
+def scan_to_points(scan: LaserScan, z_m: float = 0.0) -> LaserPoints:
+    """Convert a scan to Cartesian points in the laser frame (metres).
+
+    x = r·cos θ, y = r·sin θ, z = ``z_m`` (the height of the scan plane in the laser frame:
+    0 for a frame at the laser, the laser's mounting height for a frame on the floor).
+    Invalid beams (NaN, ±inf, outside [range_min, range_max]) are dropped; each kept point
+    remembers its beam index.
+    """
+    mask = valid_beam_mask(scan)
+    index = np.flatnonzero(mask).astype(np.int64)
+    ranges = scan.ranges_m[index]
+    bearings = scan.angle_min_rad + scan.angle_increment_rad * index.astype(np.float64)
+    xyz = np.empty((index.size, 3), dtype=np.float64)
+    xyz[:, 0] = ranges * np.cos(bearings)
+    xyz[:, 1] = ranges * np.sin(bearings)
+    xyz[:, 2] = z_m
+    return LaserPoints(xyz, index, ranges, bearings, frame=scan.frame_id or "laser")
+
+
+def laser_to_camera(points_laser_m: FloatArray, extrinsic: Extrinsic) -> FloatArray:
+    """Move (N, 3) laser-frame points (metres) into the extrinsic's camera frame.
+
+    For an ``OPTICAL`` extrinsic the result is in the camera optical frame; for a ``THESIS``
+    one it is in the thesis camera frame (laser axes, translated by T).
+    """
+    return extrinsic.laser_to_camera.apply(points_laser_m)
+
+
+def optical_from_thesis(points_thesis_m: FloatArray) -> FloatArray:
+    """Re-express thesis-camera-frame points (X fwd, Y left, Z up) in the optical frame."""
+    pts = np.asarray(points_thesis_m, dtype=np.float64).reshape(-1, 3)
+    return np.stack([-pts[:, 1], -pts[:, 2], pts[:, 0]], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class Projection:
+    """Pixels of projected points and why some of them are not usable.
+
+    Attributes:
+        uv_px: (N, 2) pixel coordinates (u right, v down); NaN for points behind the camera
+            or beyond the range where the distortion model is one-to-one.
+        depth_m: (N,) distance along the viewing axis (optical Z, or thesis X), metres.
+        in_front: (N,) True where the point is in front of the camera and the distortion model
+            is valid for its direction.
+        in_image: (N,) True where ``in_front`` and the pixel lies inside the image
+            (−0.5 ≤ u < W − 0.5, −0.5 ≤ v < H − 0.5, pixel centres at integers).
+    """
+
+    uv_px: FloatArray
+    depth_m: FloatArray
+    in_front: BoolArray
+    in_image: BoolArray
+
+
+@lru_cache(maxsize=64)
+def _valid_radius_cached(model: DistortionModel, coefficients: tuple[float, ...]) -> float:
+    if model is DistortionModel.EQUIDISTANT:
+        # θ_d(θ) = θ(1 + k1θ² + k2θ⁴ + k3θ⁶ + k4θ⁸) for θ = atan(r) in [0, π/2).
+        theta = np.linspace(0.0, np.pi / 2 - 1e-6, 20001)
+        k1, k2, k3, k4 = coefficients
+        t2 = theta * theta
+        distorted = theta * (1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))))
+        folds = np.flatnonzero(np.diff(distorted) <= 0.0)
+        return float(np.tan(theta[folds[0]])) if folds.size else float("inf")
+    k = list(coefficients) + [0.0] * (14 - len(coefficients))
+    k1, k2, _p1, _p2, k3, k4, k5, k6 = k[:8]
+    r = np.linspace(0.0, 20.0, 40001)
+    r2 = r * r
+    numerator = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    denominator = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        distorted = r * numerator / denominator
+    bad = np.flatnonzero((np.diff(distorted) <= 0.0) | ~np.isfinite(distorted[1:]))
+    return float(r[bad[0]]) if bad.size else float("inf")
+
+
+def distortion_valid_radius(camera: CameraModel) -> float:
+    """Largest normalised image radius √((X/Z)² + (Y/Z)²) where the distortion is one-to-one.
+
+    Beyond it OpenCV's polynomial folds back and would map points far outside the field of
+    view into the image; :func:`project_points` flags such points instead of wrapping them.
+    Returns ``inf`` for a camera without distortion.
+    """
+    coefficients = tuple(float(c) for c in camera.distortion)
+    if not any(coefficients):
+        return float("inf")
+    return _valid_radius_cached(camera.distortion_model, coefficients)
+
+
+def _project_optical(points_optical_m: FloatArray, camera: CameraModel) -> Projection:
+    pts = np.asarray(points_optical_m, dtype=np.float64).reshape(-1, 3)
+    n = pts.shape[0]
+    depth = pts[:, 2].copy()
+    uv = np.full((n, 2), np.nan)
+    front = depth > MIN_DEPTH_M
+    if np.any(front):
+        normalised = pts[front, :2] / depth[front, None]
+        radius = np.hypot(normalised[:, 0], normalised[:, 1])
+        ok = radius < distortion_valid_radius(camera)
+        front_index = np.flatnonzero(front)
+        front[front_index[~ok]] = False
+        good = pts[front]
+        if good.shape[0]:
+            if camera.distortion_model is DistortionModel.EQUIDISTANT:
+                projected, _ = cv2.fisheye.projectPoints(
+                    good.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.distortion
+                )
+            else:
+                projected, _ = cv2.projectPoints(
+                    good.reshape(-1, 1, 3),
+                    np.zeros(3),
+                    np.zeros(3),
+                    camera.K,
+                    camera.distortion if camera.distortion.size else np.zeros(4),
+                )
+            uv[front] = projected.reshape(-1, 2)
+    return Projection(uv, depth, front, _inside_image(uv, front, camera))
+
+
+def _inside_image(uv: FloatArray, front: BoolArray, camera: CameraModel) -> BoolArray:
+    with np.errstate(invalid="ignore"):
+        inside: BoolArray = (
+            front
+            & (uv[:, 0] >= -0.5)
+            & (uv[:, 0] < camera.width_px - 0.5)
+            & (uv[:, 1] >= -0.5)
+            & (uv[:, 1] < camera.height_px - 0.5)
+        )
+    return inside
+
+
+def project_points(
+    points_camera_m: FloatArray,
+    camera: CameraModel,
+    convention: ProjectionConvention = ProjectionConvention.OPTICAL,
+) -> Projection:
+    """Project (N, 3) camera-frame points (metres) to pixels.
+
+    ``convention`` names the frame of ``points_camera_m`` and the equations used (see the
+    module docstring). Points behind the camera, or in directions where the distortion model
+    folds back, get NaN pixels and ``in_front = False``; points outside the image get
+    ``in_image = False``. Nothing is wrapped or clipped.
+    """
+    convention = ProjectionConvention(convention)
+    if convention is ProjectionConvention.OPTICAL:
+        return _project_optical(points_camera_m, camera)
+    projection = _project_optical(optical_from_thesis(points_camera_m), camera)
+    shift = np.array([camera.width_px - 2.0 * camera.cx, camera.height_px - 2.0 * camera.cy])
+    uv = projection.uv_px + shift
+    return Projection(
+        uv, projection.depth_m, projection.in_front, _inside_image(uv, projection.in_front, camera)
+    )

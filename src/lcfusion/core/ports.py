@@ -1,0 +1,84 @@
+"""Ports: the interfaces between lcfusion's pure core and the outside world.
+
+Each port is a :class:`typing.Protocol`, so an adapter implements it structurally (no
+inheritance). Every port has at least two implementations exercised by the tests (a real
+adapter and a fake, or two real adapters).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
+
+from lcfusion.core.types import Prediction, SensorFrame, Twist, UInt8Image
+
+__all__ = ["Classifier", "Clock", "DetectionSink", "RobotBase", "SensorSource"]
+
+
+@runtime_checkable
+class Classifier(Protocol):
+    """An image classifier over a named label set.
+
+    ``classify`` takes a batch of RGB crops (uint8, H×W×3, any sizes) and returns one
+    :class:`Prediction` (top-k ``(label, probability)`` pairs, best first) per crop, from a
+    single forward pass. Preprocessing (resize policy, input size, mean/std) belongs to the
+    model, not to the caller.
+    """
+
+    @property
+    def name(self) -> str:
+        """A short model name, e.g. ``"efficientnet_lite0"``."""
+        ...
+
+    @property
+    def labels(self) -> Sequence[str]:
+        """The class names, indexed by output unit."""
+        ...
+
+    def classify(self, crops: Sequence[UInt8Image], top_k: int = 5) -> list[Prediction]:
+        """Classify every crop in one batch; ``len(result) == len(crops)``."""
+        ...
+
+
+@runtime_checkable
+class SensorSource(Protocol):
+    """Delivers synchronised sensor frames: a bag, a live robot, or the simulator."""
+
+    def read(self) -> SensorFrame | None:
+        """The next frame, or ``None`` when the source has ended."""
+        ...
+
+
+@runtime_checkable
+class RobotBase(Protocol):
+    """Something that executes velocity commands: a real base, the simulator, a fake."""
+
+    def send(self, command: Twist) -> None:
+        """Command a body-frame velocity (m/s forward, rad/s CCW) until the next command."""
+        ...
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """A time source: simulation time or wall time, seconds."""
+
+    def now(self) -> float:
+        """Current time, seconds."""
+        ...
+
+    def sleep(self, seconds: float) -> None:
+        """Let ``seconds`` of this clock's time pass (advances a simulator)."""
+        ...
+
+
+@runtime_checkable
+class DetectionSink(Protocol):
+    """Receives one JSON-ready record per processed frame (a file, a ROS topic, a list)."""
+
+    def write(self, record: dict[str, object]) -> None:
+        """Store or publish one record; must not lose records written before a crash."""
+        ...
+
+    def close(self) -> None:
+        """Flush and release resources."""
+        ...

@@ -1,0 +1,147 @@
+"""Box proposals: from a cluster's pixel span to N image boxes of increasing height.
+
+The laser fixes a box's horizontal extent (the cluster's pixel span, widened by a margin);
+it says nothing about the object's height, so N boxes of increasing height are proposed and
+recognition votes among them.
+
+Vertical placement (``ProposalConfig.anchor``):
+
+* ``"floor"`` (default) — every box stands on the floor line below the object. The floor
+  below each cluster point lies ``laser_height_m`` under the scan plane; those floor points
+  are moved into the camera frame and projected, and the lowest of their rows is the boxes'
+  bottom edge. Boxes grow upward from it.
+* ``"scan_line"`` — every box is centred on the row where the scan plane meets the object
+  (the median row of the cluster's projected points); use it when the laser height is unknown.
+
+Heights (``ProposalConfig.heights``, one per box, increasing) are read in ``height_unit``:
+``"px"`` pixels; ``"m"`` metres, converted with the cluster's depth along the viewing axis
+(h_px = fy·h_m / depth); ``"width"`` multiples of the box's pixel width.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from lcfusion.core.geometry import laser_to_camera, project_points
+from lcfusion.core.types import BoxProposal, CameraModel, Cluster, Extrinsic
+from lcfusion.errors import ProposalError
+
+__all__ = ["ProposalConfig", "floor_row", "propose_boxes"]
+
+
+class ProposalConfig(BaseModel):
+    """Settings of the box proposals (see the module docstring for the placement rule).
+
+    Attributes:
+        heights: box heights in ``height_unit``, strictly increasing, one per box.
+        height_unit: ``"m"``, ``"px"`` or ``"width"``.
+        anchor: ``"floor"`` or ``"scan_line"``.
+        laser_height_m: height of the scan plane above the floor, metres (``"floor"`` only).
+        margin_frac: each side of the pixel span is widened by this fraction of its width.
+        min_width_px: boxes narrower than this are widened symmetrically to it, pixels.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    heights: tuple[float, ...] = (1.0, 1.5, 2.0)
+    height_unit: Literal["m", "px", "width"] = "width"
+    anchor: Literal["floor", "scan_line"] = "floor"
+    laser_height_m: float = Field(default=0.3, ge=0.0)
+    margin_frac: float = Field(default=0.05, ge=0.0)
+    min_width_px: int = Field(default=8, ge=1)
+
+    @field_validator("heights")
+    @classmethod
+    def _increasing_positive(cls, heights: tuple[float, ...]) -> tuple[float, ...]:
+        if not heights:
+            raise ValueError("at least one box height is needed")
+        if any(not (h > 0.0 and math.isfinite(h)) for h in heights):
+            raise ValueError(f"box heights must be positive and finite, got {heights}")
+        if any(b <= a for a, b in itertools.pairwise(heights)):
+            raise ValueError(f"box heights must increase strictly, got {heights}")
+        return heights
+
+    @property
+    def n_boxes(self) -> int:
+        """Number of boxes proposed per cluster."""
+        return len(self.heights)
+
+
+def floor_row(
+    cluster: Cluster, camera: CameraModel, extrinsic: Extrinsic, laser_height_m: float
+) -> float | None:
+    """Image row (pixels) of the floor line below the cluster, or ``None`` if not in front.
+
+    The floor point below each cluster point (``laser_height_m`` under it, laser frame) is
+    projected; the largest row (the lowest in the image) is returned.
+    """
+    floor = cluster.points_laser_m.copy()
+    floor[:, 2] -= laser_height_m
+    projection = project_points(laser_to_camera(floor, extrinsic), camera, extrinsic.convention)
+    rows = projection.uv_px[projection.in_front, 1]
+    return float(rows.max()) if rows.size else None
+
+
+def propose_boxes(
+    cluster: Cluster,
+    camera: CameraModel,
+    extrinsic: Extrinsic,
+    config: ProposalConfig | None = None,
+) -> list[BoxProposal]:
+    """Propose ``config.n_boxes`` boxes of increasing height for one cluster.
+
+    Returns an empty list when the cluster has no pixel span (not in view). Boxes are clamped
+    to the image; a box that clamping leaves empty is dropped.
+
+    Raises:
+        ProposalError: for metric heights when the cluster's depth is unknown.
+    """
+    config = config or ProposalConfig()
+    if cluster.pixel_span_u is None:
+        return []
+    u_min, u_max = cluster.pixel_span_u
+    width = max(u_max - u_min, 0.0)
+    margin = config.margin_frac * width
+    left, right = u_min - margin, u_max + margin
+    if right - left < config.min_width_px:
+        centre = 0.5 * (left + right)
+        left, right = centre - config.min_width_px / 2, centre + config.min_width_px / 2
+    box_width = right - left
+
+    if config.height_unit == "px":
+        heights_px = list(config.heights)
+    elif config.height_unit == "width":
+        heights_px = [h * box_width for h in config.heights]
+    else:
+        if cluster.depth_m is None or cluster.depth_m <= 0.0:
+            raise ProposalError(
+                f"metric box heights need the cluster's depth, cluster {cluster.label} has none"
+            )
+        heights_px = [camera.fy * h / cluster.depth_m for h in config.heights]
+
+    bottom: float | None
+    if config.anchor == "floor":
+        bottom = floor_row(cluster, camera, extrinsic, config.laser_height_m)
+        if bottom is None:
+            return []
+        tops = [bottom - h for h in heights_px]
+        bottoms = [bottom] * len(heights_px)
+    else:
+        centre_row = cluster.pixel_v if cluster.pixel_v is not None else camera.cy
+        tops = [centre_row - h / 2 for h in heights_px]
+        bottoms = [centre_row + h / 2 for h in heights_px]
+
+    x0 = int(np.clip(math.floor(left + 0.5), 0, camera.width_px))
+    x1 = int(np.clip(math.ceil(right + 0.5), 0, camera.width_px))
+    boxes: list[BoxProposal] = []
+    for index, (top, low) in enumerate(zip(tops, bottoms, strict=True)):
+        y0 = int(np.clip(math.floor(top + 0.5), 0, camera.height_px))
+        y1 = int(np.clip(math.ceil(low + 0.5), 0, camera.height_px))
+        if x1 > x0 and y1 > y0:
+            boxes.append(BoxProposal(x0, y0, x1, y1, cluster_label=cluster.label, index=index))
+    return boxes

@@ -1,0 +1,101 @@
+"""The lcfusion exception tree: one base class and one subclass per concern.
+
+Every error raised deliberately by lcfusion derives from :class:`LcfusionError`, so a
+caller can catch the whole family at once while tests and the CLI can tell them apart.
+Messages carry the offending values (``"angle_increment_rad must be non-zero, got 0.0"``).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "BagError",
+    "CalibrationError",
+    "CameraModelError",
+    "ClassifierError",
+    "ClusteringError",
+    "ConfigError",
+    "FormatError",
+    "ImageError",
+    "LcfusionError",
+    "NavigationError",
+    "ProposalError",
+    "RosError",
+    "ScanError",
+    "ScenarioError",
+    "SimulationError",
+    "SyncError",
+    "TransformError",
+    "VotingError",
+]
+
+
+class LcfusionError(Exception):
+    """Base class of every error lcfusion raises on purpose."""
+
+
+class ScanError(LcfusionError):
+    """A laser scan is malformed (mismatched lengths, bad increments, non-finite limits)."""
+
+
+class TransformError(LcfusionError):
+    """A rigid transform is malformed (non-orthonormal rotation, non-finite values)."""
+
+
+class CameraModelError(LcfusionError):
+    """A camera model is malformed (non-finite K, non-positive focal length or size)."""
+
+
+class ClusteringError(LcfusionError):
+    """Clustering parameters or inputs are invalid (eps ≤ 0, unknown feature set)."""
+
+
+class ProposalError(LcfusionError):
+    """Box-proposal parameters are invalid (no heights, non-positive heights)."""
+
+
+class VotingError(LcfusionError):
+    """Voting inputs are invalid (no boxes, unknown scheme, negative probabilities)."""
+
+
+class ImageError(LcfusionError):
+    """An image is unreadable, has an unsupported encoding, or disagrees with its camera."""
+
+
+class FormatError(LcfusionError):
+    """A file in one of lcfusion's input formats (scan JSON, PCD, YAML, CARMEN) is malformed."""
+
+
+class ConfigError(LcfusionError):
+    """A configuration file or option is invalid."""
+
+
+class ClassifierError(LcfusionError):
+    """A classifier could not be built or run (missing or mismatched weights, bad backend)."""
+
+
+class CalibrationError(LcfusionError):
+    """A calibration could not be computed (too few or degenerate inputs, no board found)."""
+
+
+class SyncError(LcfusionError):
+    """Scan/image synchronisation parameters are invalid or nothing could be paired."""
+
+
+class BagError(LcfusionError):
+    """A ROS bag is unreadable, truncated, or lacks a required topic."""
+
+
+class NavigationError(LcfusionError):
+    """Navigation parameters or states are invalid."""
+
+
+class ScenarioError(LcfusionError):
+    """A simulator scenario file is invalid."""
+
+
+class SimulationError(LcfusionError):
+    """The simulator failed to build or step a world."""
+
+
+class RosError(LcfusionError):
+    """ROS 1 is unavailable or a ROS interaction failed."""

@@ -1,0 +1,103 @@
+"""The ROS sensor source against a real master and a sensor world in a second process."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import WORLD_SCRIPT, Process, wait_until
+
+from lcfusion.adapters.ros1 import RosSensorSource, RosSettings, RosTopics, lookup_extrinsic
+from lcfusion.core.types import SensorFrame
+
+pytestmark = pytest.mark.ros
+
+Spawn = Callable[[str, list[str]], Process]
+
+
+def _read(source: RosSensorSource, n: int, timeout_s: float = 10.0) -> list[SensorFrame]:
+    frames: list[SensorFrame] = []
+    deadline = time.monotonic() + timeout_s
+    while len(frames) < n:
+        assert time.monotonic() < deadline, f"only {len(frames)} of {n} frames in {timeout_s} s"
+        frame = source.read()
+        assert frame is not None
+        if not frame.extras.get("stale"):
+            frames.append(frame)
+    return frames
+
+
+def _world(spawn: Spawn, *extra: str) -> Process:
+    return spawn("world", [str(WORLD_SCRIPT), "--object", "2.0", "0.0", "0.15", *extra])
+
+
+@pytest.mark.parametrize("compressed", [False, True], ids=["raw", "compressed"])
+def test_pairs_mode_delivers_synchronised_scan_and_image_frames(
+    rospy_node: Any, spawn: Spawn, compressed: bool
+) -> None:
+    image_topic = "/camera/image_raw/compressed" if compressed else "/camera/image_raw"
+    source = RosSensorSource(
+        RosSettings(topics=RosTopics(image=image_topic)), mode="pairs", with_image=True
+    )
+    world = _world(spawn, *(["--compressed"] if compressed else []))
+    try:
+        camera = source.wait_for_camera(timeout_s=10.0)
+        assert (camera.width_px, camera.height_px) == (320, 240)
+        frames = _read(source, 3)
+    finally:
+        source.close()
+    assert world.alive(), world.output()
+    for frame in frames:
+        assert frame.image is not None
+        assert frame.image.shape == (240, 320, 3)
+        assert frame.image_stamp_s == pytest.approx(frame.stamp_s, abs=1e-6)
+        assert float(np.nanmin(frame.scan.ranges_m)) == pytest.approx(1.85, abs=1e-3)
+        assert frame.pose is not None
+        # The red band of the cylinder straight ahead is centred on the principal point.
+        red_columns = np.flatnonzero(frame.image[120, :, 0] == 200)
+        assert red_columns.mean() == pytest.approx(160.0, abs=2.0)
+    stamps = [f.stamp_s for f in frames]
+    assert stamps == sorted(stamps)
+    assert source.sync_report.pairs >= 3
+
+
+def test_scans_mode_delivers_every_scan_and_goes_stale_when_scans_stop(
+    rospy_node: Any, spawn: Spawn
+) -> None:
+    source = RosSensorSource(RosSettings(frame_timeout_s=0.05), mode="scans", with_image=True)
+    world = _world(spawn)
+    try:
+        frames = _read(source, 30)
+        gaps = np.diff([f.stamp_s for f in frames])
+        assert np.median(gaps) == pytest.approx(1 / 30, abs=0.01)
+        wait_until(lambda: _has_pair(source), 5.0, "a scan frame carrying a synchronised pair")
+        world.send("stop scan")
+        wait_until(lambda: bool(source.read().extras.get("stale")), 5.0, "a stale frame")
+    finally:
+        source.close()
+    assert source.read() is None
+
+
+def _has_pair(source: RosSensorSource) -> bool:
+    frame = source.read()
+    assert frame is not None
+    pair = frame.extras.get("pair")
+    if not isinstance(pair, SensorFrame):
+        return False
+    assert pair.image is not None
+    assert pair.image_stamp_s == pytest.approx(pair.stamp_s, abs=1e-6)
+    return True
+
+
+def test_extrinsic_from_tf_is_the_world_laser_to_camera_transform(
+    rospy_node: Any, spawn: Spawn
+) -> None:
+    _world(spawn)
+    extrinsic = lookup_extrinsic("laser", "camera", timeout_s=10.0)
+    # A point 2 m ahead of the laser is 2 m along the optical axis, 0.3 m below it.
+    np.testing.assert_allclose(
+        extrinsic.laser_to_camera.apply(np.array([[2.0, 0.0, 0.0]])), [[0.0, 0.3, 2.0]], atol=1e-9
+    )

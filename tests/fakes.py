@@ -1,0 +1,84 @@
+"""Fakes that implement lcfusion's ports, for app-layer tests without torch, ROS or MuJoCo.
+
+Import them as ``from tests.fakes import FakeClassifier``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+from lcfusion.core.types import Prediction, UInt8Image
+
+__all__ = ["FakeClassifier"]
+
+
+class FakeClassifier:
+    """A scripted :class:`lcfusion.core.ports.Classifier` that records every call.
+
+    Args:
+        responses: either a function ``crop -> Prediction`` called for every crop, or a
+            sequence of predictions handed out in order, one per crop, across all calls
+            (running out raises ``AssertionError`` naming how many crops were asked for).
+        labels: the label set reported by :attr:`labels`; by default the labels that appear
+            in ``responses`` (in order of first appearance) when it is a sequence, else ``()``.
+        name: the model name reported by :attr:`name`.
+
+    Attributes:
+        calls: one entry per :meth:`classify` invocation, holding the crops it received
+            (``len(fake.calls)`` is the number of forward passes).
+        top_ks: the ``top_k`` argument of each invocation.
+    """
+
+    def __init__(
+        self,
+        responses: Callable[[UInt8Image], Prediction] | Sequence[Prediction],
+        labels: Sequence[str] | None = None,
+        name: str = "fake",
+    ) -> None:
+        self._responses = responses
+        self._next = 0
+        self._name = name
+        if labels is None:
+            seen: dict[str, None] = {}
+            if not callable(responses):
+                for prediction in responses:
+                    for label, _ in prediction.top_k:
+                        seen.setdefault(label, None)
+            labels = tuple(seen)
+        self._labels = tuple(labels)
+        self.calls: list[tuple[UInt8Image, ...]] = []
+        self.top_ks: list[int] = []
+
+    @property
+    def name(self) -> str:
+        """The model name given at construction."""
+        return self._name
+
+    @property
+    def labels(self) -> Sequence[str]:
+        """The label set given at construction (or collected from the scripted responses)."""
+        return self._labels
+
+    @property
+    def n_crops(self) -> int:
+        """Total number of crops classified so far, over all calls."""
+        return sum(len(crops) for crops in self.calls)
+
+    def classify(self, crops: Sequence[UInt8Image], top_k: int = 5) -> list[Prediction]:
+        """Record the call and return one scripted prediction per crop, cut to ``top_k``."""
+        self.calls.append(tuple(crops))
+        self.top_ks.append(top_k)
+        predictions: list[Prediction] = []
+        for crop in crops:
+            if callable(self._responses):
+                prediction = self._responses(crop)
+            else:
+                if self._next >= len(self._responses):
+                    raise AssertionError(
+                        f"FakeClassifier scripted {len(self._responses)} predictions, "
+                        f"but crop number {self._next + 1} was asked for"
+                    )
+                prediction = self._responses[self._next]
+                self._next += 1
+            predictions.append(Prediction(prediction.top_k[:top_k]))
+        return predictions
