@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
 from lcfusion.core.sync import Pair, StreamSynchronizer, SyncConfig, SyncReport
 from lcfusion.core.types import (
@@ -55,7 +55,7 @@ from lcfusion.core.types import (
     Twist,
     UInt8Image,
 )
-from lcfusion.errors import CameraModelError, ConfigError, ImageError, RosError, ScanError
+from lcfusion.errors import CameraModelError, ImageError, RosError, ScanError
 
 __all__ = [
     "DEBIAN_DIST_PACKAGES",
@@ -493,21 +493,6 @@ class RosSettings(BaseModel):
             return self.topics.image.rstrip("/").endswith("/compressed")
         return self.image_transport == "compressed"
 
-    @classmethod
-    def from_mapping(cls, values: dict[str, object], origin: str) -> RosSettings:
-        """Validate settings from a mapping (YAML or ROS params); ``origin`` names the source.
-
-        Raises:
-            ConfigError: unknown keys or invalid values, listed with ``origin``.
-        """
-        try:
-            return cls.model_validate(values)
-        except ValidationError as err:
-            problems = "; ".join(
-                f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in err.errors()
-            )
-            raise ConfigError(f"invalid ROS settings from {origin}: {problems}") from err
-
 
 def read_private_params() -> dict[str, object]:
     """The node's private (``~``) ROS parameters as a nested dict (``{}`` when none are set)."""
@@ -646,9 +631,12 @@ class RosSensorSource:
 
     Every frame carries the newest odometry pose and twist (``pose``/``twist``) and, in
     ``extras``, ``"odom_stamp_s"`` (seconds) and ``"arrival_s"`` (wall time, ``time.time()``,
-    when its scan arrived). When no new frame arrives within ``settings.frame_timeout_s``,
-    :meth:`read` hands back the newest frame again (``mode="scans"`` only), its stamps
-    unchanged, so the mission's watchdog sees the data go stale and stops the robot.
+    when its scan arrived). With ``odom_timeout_s`` set, a frame whose newest odometry is
+    older than that (relative to the scan's stamp, seconds) carries ``pose=None``, which the
+    navigation controller's watchdog treats as missing odometry: the robot stops. When no new
+    frame arrives within ``settings.frame_timeout_s``, :meth:`read` hands back the newest frame
+    again (``mode="scans"`` only), its stamps unchanged, so the mission's watchdog sees the
+    data go stale and stops the robot.
     :meth:`read` returns ``None`` once ROS shuts down or :meth:`close` is called.
 
     Messages that cannot be converted (a bad encoding, a malformed scan) are dropped and
@@ -661,6 +649,7 @@ class RosSensorSource:
         settings: RosSettings,
         mode: Literal["pairs", "scans"] = "pairs",
         with_image: bool = True,
+        odom_timeout_s: float | None = None,
     ) -> None:
         """Subscribe to the topics of ``settings`` (``init_node`` must have been called)."""
         rospy = import_rospy()
@@ -669,6 +658,7 @@ class RosSensorSource:
         self._settings = settings
         self._mode = mode
         self._with_image = with_image
+        self._odom_timeout_s = odom_timeout_s
         self._sync: StreamSynchronizer[tuple[LaserScan, float], tuple[UInt8Image, float]] = (
             StreamSynchronizer(settings.sync_config())
         )
@@ -679,6 +669,7 @@ class RosSensorSource:
         self._odom: _Odometry | None = None
         self._camera: CameraModel | None = None
         self._closed = False
+        self._stop_requested = False
         self.frames_skipped = 0
         self.errors: dict[str, int] = {}
         self.last_error = ""
@@ -738,11 +729,19 @@ class RosSensorSource:
             self.errors[name] = self.errors.get(name, 0) + 1
             self.last_error = str(err)
 
-    def _frame(self, scan: LaserScan, arrival_s: float, pair: Pair[Any, Any] | None) -> SensorFrame:
+    def _fresh_odom(self, stamp_s: float, extras: dict[str, object]) -> _Odometry | None:
+        """The newest odometry unless it is older than ``odom_timeout_s`` at ``stamp_s``."""
         odom = self._odom
+        if odom is None:
+            return None
+        extras["odom_stamp_s"] = odom.stamp_s
+        if self._odom_timeout_s is not None and stamp_s - odom.stamp_s > self._odom_timeout_s:
+            return None
+        return odom
+
+    def _frame(self, scan: LaserScan, arrival_s: float, pair: Pair[Any, Any] | None) -> SensorFrame:
         extras: dict[str, object] = {"arrival_s": arrival_s}
-        if odom is not None:
-            extras["odom_stamp_s"] = odom.stamp_s
+        odom = self._fresh_odom(scan.stamp_s, extras)
         image: UInt8Image | None = None
         image_stamp: float | None = None
         if pair is not None:
@@ -854,7 +853,7 @@ class RosSensorSource:
                     ),
                     self._settings.frame_timeout_s,
                 )
-                if self._closed or rospy.is_shutdown():
+                if self._closed or self._stop_requested or rospy.is_shutdown():
                     return None
                 frame = self._take()
                 if frame is not None:
@@ -862,10 +861,8 @@ class RosSensorSource:
                     return frame
                 if self._mode == "scans" and self._newest is not None:
                     stale = self._newest
-                    odom = self._odom
                     extras = {**stale.extras, "stale": True}
-                    if odom is not None:
-                        extras["odom_stamp_s"] = odom.stamp_s
+                    odom = self._fresh_odom(stale.stamp_s, extras)
                     return SensorFrame(
                         stale.stamp_s,
                         stale.scan,
@@ -875,6 +872,14 @@ class RosSensorSource:
                         None if odom is None else odom.twist,
                         extras,
                     )
+
+    def request_stop(self) -> None:
+        """Make :meth:`read` return ``None`` within ``frame_timeout_s``; safe in a signal handler.
+
+        Takes no lock (a signal handler may interrupt a thread that holds one): it only sets a
+        flag that :meth:`read` checks every ``frame_timeout_s``.
+        """
+        self._stop_requested = True
 
     def close(self) -> None:
         """Unsubscribe from every topic; a pending :meth:`read` returns ``None``."""
@@ -908,7 +913,6 @@ class RosRobotBase:
         self._last_send = time.monotonic()
         self._last = Twist()
         self._stopped = False
-        self.sent: int = 0
         self._timer = rospy.Timer(rospy.Duration.from_sec(self._timeout_s / 2.0), self._on_timer)
 
     @property
@@ -928,7 +932,6 @@ class RosRobotBase:
         self._publisher.publish(twist_to_msg(command))
         self._last = command
         self._last_send = time.monotonic()
-        self.sent += 1
 
     def _on_timer(self, _event: object) -> None:
         with self._lock:
@@ -985,10 +988,13 @@ class RosDetectionSink:
         self._markers.publish(detections_to_markers(record, self.marker_frame))
         self.written += 1
 
+    def wants_image(self) -> bool:
+        """Whether anyone subscribes to the annotated image (drawing it is not free)."""
+        return bool(self._image.get_num_connections() > 0)
+
     def publish_image(self, rgb: UInt8Image, stamp_s: float, frame_id: str) -> None:
-        """Publish an annotated RGB image (only when someone subscribes: encoding costs)."""
-        if self._image.get_num_connections() > 0:
-            self._image.publish(image_to_msg(rgb, stamp_s, frame_id))
+        """Publish an annotated RGB image (H×W×3 uint8) stamped ``stamp_s`` in ``frame_id``."""
+        self._image.publish(image_to_msg(rgb, stamp_s, frame_id))
 
     def close(self) -> None:
         """Unadvertise the output topics."""

@@ -8,14 +8,24 @@ Feature sets (``ClusteringConfig.features``):
   objects side by side separate by Y_cam.
 * ``"xy"`` — plain laser-frame (x, y) in metres: Euclidean neighbourhoods in the scan plane.
 
-DBSCAN is scikit-learn's (the reference backend); noise points (label −1) are removed.
-Clusters come back ordered by nearest range and relabelled 0, 1, … in that order.
+Backends (``ClusteringConfig.backend``):
+
+* ``"fast"`` (default) — :func:`lcfusion.core.fast_dbscan.fast_dbscan_labels`, an exact
+  numpy DBSCAN: the same labels as scikit-learn's on the same features (tested on random
+  and on every real scan of the shared data), about 10× faster on a scan.
+* ``"sklearn"`` — scikit-learn's DBSCAN, the reference and the oracle of the tests.
+* ``"breakpoint"`` — *not DBSCAN*: scan-order breakpoint segmentation
+  (:func:`lcfusion.core.fast_dbscan.breakpoint_labels`): a new segment wherever consecutive
+  points are more than ``eps_m`` apart in feature space; segments shorter than
+  ``min_samples`` points are noise.
+
+Noise points (label −1) are removed. Clusters come back ordered by nearest range and
+relabelled 0, 1, … in that order.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from enum import Enum
 from typing import Literal
 
@@ -23,8 +33,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from sklearn.cluster import DBSCAN
 
+from lcfusion.core.fast_dbscan import breakpoint_labels, fast_dbscan_labels
 from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
 from lcfusion.core.types import (
+    BoolArray,
     CameraModel,
     Cluster,
     Extrinsic,
@@ -40,6 +52,7 @@ __all__ = [
     "ClusteringConfig",
     "SelectionMode",
     "cluster_features",
+    "cluster_labels",
     "dbscan_labels",
     "localise",
     "select_clusters",
@@ -54,8 +67,9 @@ class ClusteringConfig(BaseModel):
         eps_m: neighbourhood radius in feature space, metres (both feature sets are metric).
         min_samples: points (the point itself included) within ``eps_m`` for a core point.
         features: ``"thesis"`` (Y_cam, r) or ``"xy"`` (laser-frame x, y).
-        algorithm: scikit-learn's nearest-neighbour algorithm, stated explicitly.
-        backend: the DBSCAN implementation; ``"sklearn"`` is the reference.
+        algorithm: scikit-learn's nearest-neighbour algorithm (``"sklearn"`` backend only).
+        backend: ``"fast"`` (exact numpy DBSCAN), ``"sklearn"`` (the reference) or
+            ``"breakpoint"`` (scan-order segmentation, not DBSCAN); see the module docstring.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -64,7 +78,7 @@ class ClusteringConfig(BaseModel):
     min_samples: int = Field(default=3, ge=1)
     features: Literal["thesis", "xy"] = "thesis"
     algorithm: Literal["auto", "ball_tree", "kd_tree", "brute"] = "auto"
-    backend: Literal["sklearn"] = "sklearn"
+    backend: Literal["fast", "sklearn", "breakpoint"] = "fast"
 
 
 class SelectionMode(str, Enum):
@@ -116,6 +130,58 @@ def dbscan_labels(
     return labels
 
 
+def cluster_labels(features: FloatArray, config: ClusteringConfig) -> IntArray:
+    """Labels of (N, D) features under ``config``'s backend; −1 marks noise.
+
+    Raises:
+        ClusteringError: for non-finite features or a shape other than (N, D).
+    """
+    if config.backend == "fast":
+        return fast_dbscan_labels(features, config.eps_m, config.min_samples)
+    if config.backend == "breakpoint":
+        return breakpoint_labels(features, config.eps_m, config.min_samples)
+    return dbscan_labels(features, config.eps_m, config.min_samples, config.algorithm)
+
+
+def _segment_medians(
+    values: FloatArray, mask: BoolArray, segment: IntArray, n_segments: int
+) -> tuple[FloatArray, BoolArray]:
+    """Per segment, ``np.median`` of the ``values`` where ``mask``; and whether any was there.
+
+    ``segment`` (non-decreasing) names each value's segment. One lexsort orders the values
+    within their segments; the median is the middle value, or the mean (a + b) / 2 of the two
+    middle ones, exactly as ``np.median`` computes it.
+    """
+    chosen = np.flatnonzero(mask)
+    counts = np.bincount(segment[chosen], minlength=n_segments)
+    present: BoolArray = counts > 0
+    if chosen.size == 0:
+        return np.zeros(n_segments), present
+    kept = values[chosen]
+    ordered = kept[np.lexsort((kept, segment[chosen]))]
+    first = np.cumsum(counts) - counts
+    last = ordered.size - 1
+    low = ordered[np.minimum(first + (counts - 1) // 2, last)]
+    high = ordered[np.minimum(first + counts // 2, last)]
+    medians: FloatArray = (low + high) / 2
+    return medians, present
+
+
+def _extreme_bearings(
+    bearings_rad: FloatArray, grouped_bearings: FloatArray, starts: IntArray, ends: IntArray
+) -> tuple[IntArray, IntArray]:
+    """Positions (in grouped order) of each cluster's first argmin and first argmax bearing."""
+    step = np.diff(bearings_rad)
+    # Members keep their point order, so with monotonic bearings the extremes are the ends.
+    if np.all(step > 0.0):
+        return starts, ends - 1
+    if np.all(step < 0.0):
+        return ends - 1, starts
+    lowest = [s + int(np.argmin(grouped_bearings[s:e])) for s, e in zip(starts, ends, strict=True)]
+    highest = [s + int(np.argmax(grouped_bearings[s:e])) for s, e in zip(starts, ends, strict=True)]
+    return np.asarray(lowest, dtype=np.int64), np.asarray(highest, dtype=np.int64)
+
+
 def summarise_clusters(
     points: LaserPoints,
     points_camera_m: FloatArray,
@@ -126,48 +192,83 @@ def summarise_clusters(
     """Build a :class:`Cluster` for every non-noise label, ordered by nearest range.
 
     The pixel span and row come from the points that project inside ``camera``'s image
-    (``None`` when there is no camera or no point is in view).
+    (``None`` when there is no camera or no point is in view). Every statistic is computed
+    for all clusters at once (one sort of the points by label); each cluster's arrays are
+    read-only views, in point order, of one grouped copy.
     """
-    if camera is not None and len(points):
-        projection = project_points(points_camera_m, camera, convention)
-    else:
-        projection = None
-    clusters: list[tuple[float, float, Cluster]] = []
-    for label in np.unique(labels[labels >= 0]):
-        member = np.flatnonzero(labels == label)
-        bearings = points.bearings_rad[member]
-        xyz = points.xyz_m[member]
-        first, last = int(np.argmin(bearings)), int(np.argmax(bearings))
-        span: tuple[float, float] | None = None
-        row: float | None = None
-        depth: float | None = None
-        if projection is not None:
-            front = projection.in_front[member]
-            if np.any(front):
-                depth = float(np.median(projection.depth_m[member][front]))
-            visible = projection.in_image[member]
-            if np.any(visible):
-                uv = projection.uv_px[member][visible]
-                span = (float(uv[:, 0].min()), float(uv[:, 0].max()))
-                row = float(np.median(uv[:, 1]))
-        nearest = float(points.ranges_m[member].min())
-        cluster = Cluster(
-            label=-1,
-            points_laser_m=xyz,
-            points_camera_m=points_camera_m[member],
-            beam_index=points.beam_index[member],
-            centroid_laser_m=xyz.mean(axis=0),
-            nearest_m=nearest,
-            bearing_min_rad=float(bearings[first]),
-            bearing_max_rad=float(bearings[last]),
-            width_m=float(np.linalg.norm(xyz[last, :2] - xyz[first, :2])),
-            pixel_span_u=span,
-            pixel_v=row,
-            depth_m=depth,
+    labels = np.asarray(labels)
+    member = np.flatnonzero(labels >= 0)
+    if member.size == 0:
+        return []
+    grouped = member[np.argsort(labels[member], kind="stable")]
+    grouped_labels = labels[grouped]
+    new = np.empty(grouped.size, dtype=np.bool_)
+    new[0] = True
+    np.not_equal(grouped_labels[1:], grouped_labels[:-1], out=new[1:])
+    starts = np.flatnonzero(new)
+    ends = np.append(starts[1:], grouped.size)
+    sizes = ends - starts
+    n_clusters = starts.size
+    xyz = points.xyz_m[grouped]
+    camera_xyz = np.asarray(points_camera_m, dtype=np.float64)[grouped]
+    beams = points.beam_index[grouped]
+    for array in (xyz, camera_xyz, beams):
+        array.setflags(write=False)
+    bearings = points.bearings_rad[grouped]
+    nearest = np.minimum.reduceat(points.ranges_m[grouped], starts)
+    # reduceat sums in another order than ``mean(axis=0)``: equal to within rounding.
+    centroids = np.add.reduceat(xyz, starts, axis=0) / sizes[:, None]
+    centroids.setflags(write=False)
+    first, last = _extreme_bearings(points.bearings_rad, bearings, starts, ends)
+    chord = xyz[last, :2] - xyz[first, :2]
+    widths = np.sqrt(chord[:, 0] * chord[:, 0] + chord[:, 1] * chord[:, 1])
+    bearing_first, bearing_last = bearings[first], bearings[last]
+    spans: list[tuple[float, float] | None] = [None] * n_clusters
+    rows: list[float | None] = [None] * n_clusters
+    depths: list[float | None] = [None] * n_clusters
+    if camera is not None:
+        projection = project_points(np.asarray(points_camera_m), camera, convention)
+        segment = np.cumsum(new) - 1
+        depth, has_depth = _segment_medians(
+            projection.depth_m[grouped], projection.in_front[grouped], segment, n_clusters
         )
-        clusters.append((nearest, float(bearings[first]), cluster))
-    clusters.sort(key=lambda item: (item[0], item[1]))
-    return [replace(cluster, label=index) for index, (_, _, cluster) in enumerate(clusters)]
+        visible = projection.in_image[grouped]
+        uv = projection.uv_px[grouped]
+        row, has_row = _segment_medians(uv[:, 1], visible, segment, n_clusters)
+        u_min = np.minimum.reduceat(np.where(visible, uv[:, 0], np.inf), starts)
+        u_max = np.maximum.reduceat(np.where(visible, uv[:, 0], -np.inf), starts)
+        depths = [
+            d if ok else None for d, ok in zip(depth.tolist(), has_depth.tolist(), strict=True)
+        ]
+        rows = [r if ok else None for r, ok in zip(row.tolist(), has_row.tolist(), strict=True)]
+        spans = [
+            (lo, hi) if ok else None
+            for lo, hi, ok in zip(u_min.tolist(), u_max.tolist(), has_row.tolist(), strict=True)
+        ]
+    nearest_list, first_list = nearest.tolist(), bearing_first.tolist()
+    last_list, width_list = bearing_last.tolist(), widths.tolist()
+    start_list, end_list = starts.tolist(), ends.tolist()
+    clusters: list[Cluster] = []
+    # Nearest first; ties by the first bearing, then by label (a stable sort, as before).
+    for label, index in enumerate(np.lexsort((bearing_first, nearest)).tolist()):
+        s, e = start_list[index], end_list[index]
+        clusters.append(
+            Cluster(
+                label=label,
+                points_laser_m=xyz[s:e],
+                points_camera_m=camera_xyz[s:e],
+                beam_index=beams[s:e],
+                centroid_laser_m=centroids[index],
+                nearest_m=nearest_list[index],
+                bearing_min_rad=first_list[index],
+                bearing_max_rad=last_list[index],
+                width_m=width_list[index],
+                pixel_span_u=spans[index],
+                pixel_v=rows[index],
+                depth_m=depths[index],
+            )
+        )
+    return clusters
 
 
 def localise(
@@ -188,7 +289,7 @@ def localise(
     points = scan_to_points(scan, z_m=z_m)
     points_camera = laser_to_camera(points.xyz_m, extrinsic)
     features = cluster_features(points, points_camera, config.features, extrinsic.convention)
-    labels = dbscan_labels(features, config.eps_m, config.min_samples, config.algorithm)
+    labels = cluster_labels(features, config)
     return summarise_clusters(points, points_camera, labels, camera, extrinsic.convention)
 
 

@@ -148,33 +148,66 @@ def distortion_valid_radius(camera: CameraModel) -> float:
     return _valid_radius_cached(camera.distortion_model, coefficients)
 
 
-def _project_optical(points_optical_m: FloatArray, camera: CameraModel) -> Projection:
+def _distort_pinhole(points_m: FloatArray, camera: CameraModel) -> FloatArray:
+    """OpenCV's ``projectPoints`` (zero rvec/tvec, up to 8 coefficients) in numpy, pixels.
+
+    Every operation is OpenCV's, in OpenCV's order (x = X·(1/Z), its cdist and icdist2
+    polynomials, then xd·fx + cx), so the pixels are bit-for-bit those of ``cv2.projectPoints``
+    (tested) at a fraction of its per-call cost.
+    """
+    k = np.zeros(8)
+    k[: camera.distortion.size] = camera.distortion
+    inverse_z = 1.0 / points_m[:, 2]
+    x = points_m[:, 0] * inverse_z
+    y = points_m[:, 1] * inverse_z
+    uv = np.empty((points_m.shape[0], 2))
+    if np.any(k):
+        r2 = x * x + y * y
+        r4 = r2 * r2
+        r6 = r4 * r2
+        a1 = 2 * x * y
+        cdist = 1 + k[0] * r2 + k[1] * r4 + k[4] * r6
+        icdist2 = 1.0 / (1 + k[5] * r2 + k[6] * r4 + k[7] * r6)
+        x, y = (
+            x * cdist * icdist2 + k[2] * a1 + k[3] * (r2 + 2 * x * x),
+            y * cdist * icdist2 + k[2] * (r2 + 2 * y * y) + k[3] * a1,
+        )
+    uv[:, 0] = x * camera.fx + camera.cx
+    uv[:, 1] = y * camera.fy + camera.cy
+    return uv
+
+
+def _project_optical(
+    points_optical_m: FloatArray, camera: CameraModel, shift_px: FloatArray | None = None
+) -> Projection:
     pts = np.asarray(points_optical_m, dtype=np.float64).reshape(-1, 3)
     n = pts.shape[0]
     depth = pts[:, 2].copy()
     uv = np.full((n, 2), np.nan)
     front = depth > MIN_DEPTH_M
     if np.any(front):
-        normalised = pts[front, :2] / depth[front, None]
-        radius = np.hypot(normalised[:, 0], normalised[:, 1])
-        ok = radius < distortion_valid_radius(camera)
-        front_index = np.flatnonzero(front)
-        front[front_index[~ok]] = False
+        limit = distortion_valid_radius(camera)
+        if limit < float("inf"):
+            normalised = pts[front, :2] / depth[front, None]
+            radius = np.hypot(normalised[:, 0], normalised[:, 1])
+            front[np.flatnonzero(front)[radius >= limit]] = False
         good = pts[front]
         if good.shape[0]:
             if camera.distortion_model is DistortionModel.EQUIDISTANT:
                 projected, _ = cv2.fisheye.projectPoints(
                     good.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.distortion
                 )
-            else:
+                uv[front] = projected.reshape(-1, 2)
+            elif camera.distortion.size > 8:
+                # Thin-prism and tilt models: left to OpenCV.
                 projected, _ = cv2.projectPoints(
-                    good.reshape(-1, 1, 3),
-                    np.zeros(3),
-                    np.zeros(3),
-                    camera.K,
-                    camera.distortion if camera.distortion.size else np.zeros(4),
+                    good.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.distortion
                 )
-            uv[front] = projected.reshape(-1, 2)
+                uv[front] = projected.reshape(-1, 2)
+            else:
+                uv[front] = _distort_pinhole(good, camera)
+    if shift_px is not None:
+        uv += shift_px
     return Projection(uv, depth, front, _inside_image(uv, front, camera))
 
 
@@ -205,9 +238,5 @@ def project_points(
     convention = ProjectionConvention(convention)
     if convention is ProjectionConvention.OPTICAL:
         return _project_optical(points_camera_m, camera)
-    projection = _project_optical(optical_from_thesis(points_camera_m), camera)
     shift = np.array([camera.width_px - 2.0 * camera.cx, camera.height_px - 2.0 * camera.cy])
-    uv = projection.uv_px + shift
-    return Projection(
-        uv, projection.depth_m, projection.in_front, _inside_image(uv, projection.in_front, camera)
-    )
+    return _project_optical(optical_from_thesis(points_camera_m), camera, shift)

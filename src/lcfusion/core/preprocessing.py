@@ -62,19 +62,27 @@ class ChannelOrder(str, Enum):
 
 
 class Interpolation(str, Enum):
-    """The OpenCV resampling used to resize crops."""
+    """The OpenCV resampling used to resize crops.
 
+    ``AUTO`` is ``AREA`` (an anti-aliased average, close to PIL's resampling that torchvision
+    and timm models were evaluated with) when the crop shrinks along both axes, and ``CUBIC``
+    otherwise (``AREA`` degenerates to nearest-neighbour when enlarging).
+    """
+
+    AUTO = "auto"
     LINEAR = "linear"
     CUBIC = "cubic"
     AREA = "area"
 
-    @property
-    def cv2_flag(self) -> int:
-        """The matching ``cv2.INTER_*`` constant."""
+    def cv2_flag(self, src_hw: tuple[int, int], dst_hw: tuple[int, int]) -> int:
+        """The ``cv2.INTER_*`` constant for resizing ``src_hw`` to ``dst_hw`` (pixels)."""
+        if self is Interpolation.AUTO:
+            shrinks = dst_hw[0] <= src_hw[0] and dst_hw[1] <= src_hw[1]
+            return int(cv2.INTER_AREA if shrinks else cv2.INTER_CUBIC)
         return {
-            Interpolation.LINEAR: cv2.INTER_LINEAR,
-            Interpolation.CUBIC: cv2.INTER_CUBIC,
-            Interpolation.AREA: cv2.INTER_AREA,
+            Interpolation.LINEAR: int(cv2.INTER_LINEAR),
+            Interpolation.CUBIC: int(cv2.INTER_CUBIC),
+            Interpolation.AREA: int(cv2.INTER_AREA),
         }[self]
 
 
@@ -103,7 +111,7 @@ class Preprocessing:
     mean: tuple[float, float, float] = IMAGENET_MEAN
     std: tuple[float, float, float] = IMAGENET_STD
     channel_order: ChannelOrder = ChannelOrder.RGB
-    interpolation: Interpolation = Interpolation.LINEAR
+    interpolation: Interpolation = Interpolation.AUTO
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "resize", ResizePolicy(self.resize))
@@ -182,7 +190,7 @@ class Preprocessing:
                 mean=(float(mean[0]), float(mean[1]), float(mean[2])),
                 std=(float(std[0]), float(std[1]), float(std[2])),
                 channel_order=ChannelOrder(data.get("channel_order", "rgb")),
-                interpolation=Interpolation(data.get("interpolation", "linear")),
+                interpolation=Interpolation(data.get("interpolation", "auto")),
             )
         except (KeyError, TypeError, ValueError, IndexError) as err:
             raise ClassifierError(f"malformed preprocessing description {data!r}: {err}") from err
@@ -246,18 +254,18 @@ def crop_boxes(image: UInt8Image, boxes: Sequence[BoxProposal]) -> list[UInt8Ima
 def _resized_square(crop: UInt8Image, spec: Preprocessing) -> UInt8Image:
     """Resize (and centre-crop) one crop to ``input_size × input_size`` uint8 RGB."""
     size = spec.input_size
-    flag = spec.interpolation.cv2_flag
-    if spec.resize is ResizePolicy.STRETCH:
-        resized: UInt8Image = cv2.resize(crop, (size, size), interpolation=flag)
-        return resized
     height, width = crop.shape[:2]
+    if spec.resize is ResizePolicy.STRETCH:
+        flag = spec.interpolation.cv2_flag((height, width), (size, size))
+        return np.asarray(cv2.resize(crop, (size, size), interpolation=flag), dtype=np.uint8)
     # torchvision's Resize(int): the short side becomes resize_size, the long side is
     # truncated (not rounded); CenterCrop then rounds the offsets.
     if height <= width:
         new_h, new_w = spec.resize_size, int(spec.resize_size * width / height)
     else:
         new_h, new_w = int(spec.resize_size * height / width), spec.resize_size
-    resized = cv2.resize(crop, (new_w, new_h), interpolation=flag)
+    flag = spec.interpolation.cv2_flag((height, width), (new_h, new_w))
+    resized = np.asarray(cv2.resize(crop, (new_w, new_h), interpolation=flag), dtype=np.uint8)
     top = round((new_h - size) / 2.0)
     left = round((new_w - size) / 2.0)
     return resized[top : top + size, left : left + size]
@@ -272,18 +280,15 @@ def preprocess_batch(crops: Sequence[UInt8Image], spec: Preprocessing) -> Float3
     """
     size = spec.input_size
     batch = np.empty((len(crops), 3, size, size), dtype=np.float32)
-    scale = (1.0 / (255.0 * np.asarray(spec.std, dtype=np.float32))).reshape(3, 1, 1)
-    offset = (-np.asarray(spec.mean, dtype=np.float32) / np.asarray(spec.std, np.float32)).reshape(
-        3, 1, 1
-    )
-    if spec.channel_order is ChannelOrder.BGR:
-        scale, offset = scale[::-1], offset[::-1]
+    step = -1 if spec.channel_order is ChannelOrder.BGR else 1
+    mean = np.asarray(spec.mean, dtype=np.float32)[::step].reshape(3, 1, 1)
+    std = np.asarray(spec.std, dtype=np.float32)[::step].reshape(3, 1, 1)
+    scale = np.float32(1.0 / 255.0) / std
+    offset = -mean / std
     for i, crop in enumerate(crops):
         _check_image(crop, f"crop {i}")
-        chw = _resized_square(crop, spec).transpose(2, 0, 1)
-        if spec.channel_order is ChannelOrder.BGR:
-            chw = chw[::-1]
-        np.multiply(chw, scale, out=batch[i], casting="unsafe")
+        chw = _resized_square(crop, spec).transpose(2, 0, 1)[::step]  # a view, no copy
+        np.multiply(chw, scale, out=batch[i])
         batch[i] += offset
     return batch
 

@@ -218,8 +218,9 @@ class StreamSynchronizer(Generic[ScanT, ImageT]):
     def flush(self) -> list[Pair[ScanT, ImageT]]:
         """Decide every pending scan as if both streams had ended; drops leftover images."""
         pairs = self._decide(final=True)
-        self._report.images_dropped[DropReason.NO_MATCH] += len(self._images)
-        self._images.clear()
+        if self._images:
+            self._report.images_dropped[DropReason.NO_MATCH] += len(self._images)
+            self._images.clear()
         return pairs
 
     def _admit(

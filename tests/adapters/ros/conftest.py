@@ -7,50 +7,17 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pytest
+from ros_helpers import REPO, Process, RosMaster, TopicRecorder, free_port
 
 from lcfusion.adapters.ros1 import INSTALL_HINT, import_rospy, ros_available
-
-HERE = Path(__file__).resolve().parent
-REPO = HERE.parents[2]
-WORLD_SCRIPT = HERE / "world.py"
-NODE_SCRIPT = HERE / "node_under_test.py"
-
-
-def wait_until(condition: Callable[[], bool], timeout_s: float, what: str) -> None:
-    """Poll ``condition`` every 10 ms until it holds; fail naming ``what`` after ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.01)
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
-
-
-@dataclass
-class RosMaster:
-    """A running ``rosmaster --core``: its URI, its process and the environment to reach it."""
-
-    uri: str
-    process: subprocess.Popen[bytes]
-    env: dict[str, str]
-    log_dir: Path
 
 
 @pytest.fixture(scope="session")
@@ -58,7 +25,7 @@ def ros_master(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RosMaster]:
     """A real ROS master for the whole session, ended by its pid at teardown."""
     if not ros_available() or shutil.which("rosmaster") is None:
         pytest.skip(f"ROS 1 (rospy, rosmaster) is not installed: {INSTALL_HINT}")
-    port = _free_port()
+    port = free_port()
     log_dir = tmp_path_factory.mktemp("ros_log")
     uri = f"http://127.0.0.1:{port}"
     overrides = {
@@ -106,28 +73,6 @@ def rospy_node(ros_master: RosMaster) -> Iterator[Any]:
     rospy.signal_shutdown("tests finished")
 
 
-@dataclass
-class TopicRecorder:
-    """Records every message on a topic with its arrival time (``time.time()``)."""
-
-    messages: list[tuple[float, Any]] = field(default_factory=list)
-    lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def __call__(self, msg: Any) -> None:
-        with self.lock:
-            self.messages.append((time.time(), msg))
-
-    def snapshot(self) -> list[tuple[float, Any]]:
-        """A copy of the messages so far."""
-        with self.lock:
-            return list(self.messages)
-
-    def count(self) -> int:
-        """How many messages arrived so far."""
-        with self.lock:
-            return len(self.messages)
-
-
 @pytest.fixture
 def record(rospy_node: Any) -> Iterator[Callable[[str, Any], TopicRecorder]]:
     """Subscribe to topics for one test: ``record(topic, msg_class) -> TopicRecorder``."""
@@ -141,29 +86,6 @@ def record(rospy_node: Any) -> Iterator[Callable[[str, Any], TopicRecorder]]:
     yield subscribe
     for subscriber in subscribers:
         subscriber.unregister()
-
-
-@dataclass
-class Process:
-    """A helper process of a test (the sensor world or the node under test)."""
-
-    name: str
-    popen: subprocess.Popen[str]
-    log: Path
-
-    def send(self, line: str) -> None:
-        """Write one command line to the process' stdin."""
-        assert self.popen.stdin is not None
-        self.popen.stdin.write(line + "\n")
-        self.popen.stdin.flush()
-
-    def output(self) -> str:
-        """Everything the process printed so far."""
-        return self.log.read_text(errors="replace")
-
-    def alive(self) -> bool:
-        """Whether the process is still running."""
-        return self.popen.poll() is None
 
 
 @pytest.fixture

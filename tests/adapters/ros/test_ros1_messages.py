@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -11,9 +12,10 @@ import numpy as np
 import pytest
 
 from lcfusion.adapters import ros1
-from lcfusion.adapters.ros1 import INSTALL_HINT, RosSettings
-from lcfusion.core.types import CameraModel, LaserScan, Pose2D, Twist
-from lcfusion.errors import CameraModelError, ConfigError, ImageError
+from lcfusion.adapters.formats.extrinsic import save_extrinsic
+from lcfusion.adapters.ros1 import INSTALL_HINT, RosSettings, RosTopics
+from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, Pose2D, Transform3D, Twist
+from lcfusion.errors import CameraModelError, ImageError
 
 if not ros1.ros_available():
     pytest.skip(f"ROS 1 is not installed: {INSTALL_HINT}", allow_module_level=True)
@@ -121,7 +123,13 @@ def test_corrupt_compressed_image_is_an_image_error() -> None:
 
 def test_camera_model_round_trips_through_camera_info() -> None:
     camera = CameraModel.from_intrinsics(
-        500.0, 510.0, 320.5, 240.5, 640, 480, distortion=(0.1, -0.2, 0.001, 0.002, 0.05),
+        500.0,
+        510.0,
+        320.5,
+        240.5,
+        640,
+        480,
+        distortion=(0.1, -0.2, 0.001, 0.002, 0.05),
         frame_id="cam_optical",
     )
     back = ros1.camera_from_msg(ros1.camera_to_msg(camera, 1.0))
@@ -167,15 +175,15 @@ def test_markers_place_each_detection_at_its_distance_and_bearing() -> None:
 
 
 def test_settings_pick_compressed_transport_from_the_topic_name() -> None:
-    settings = RosSettings.from_mapping(
-        {"topics": {"image": "/camera/image_raw/compressed"}}, "test"
-    )
-    assert settings.compressed()
+    assert RosSettings(topics=RosTopics(image="/camera/image_raw/compressed")).compressed()
     assert not RosSettings().compressed()
+    assert RosSettings(image_transport="compressed").compressed()
 
 
-def test_invalid_settings_name_the_key_and_the_origin() -> None:
-    with pytest.raises(ConfigError, match=r"from params.yaml: slop_s: Input should be greater"):
-        RosSettings.from_mapping({"slop_s": -1.0}, "params.yaml")
-    with pytest.raises(ConfigError, match="topics.scna"):
-        RosSettings.from_mapping({"topics": {"scna": "/x"}}, "params.yaml")
+def test_extrinsic_yaml_takes_precedence_over_tf(tmp_path: Path) -> None:
+    extrinsic = Extrinsic(Transform3D.from_rpy(0.1, -0.2, 0.3, [0.05, 0.3, 0.01]))
+    path = save_extrinsic(extrinsic, tmp_path / "extrinsic.yaml")
+    loaded = ros1.resolve_extrinsic(RosSettings(extrinsic_yaml=str(path)), "laser", "camera")
+    np.testing.assert_allclose(
+        loaded.laser_to_camera.as_matrix(), extrinsic.laser_to_camera.as_matrix()
+    )

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import WORLD_SCRIPT, Process, wait_until
+from ros_helpers import WORLD_SCRIPT, Process, wait_until
 
 from lcfusion.adapters.ros1 import RosSensorSource, RosSettings, RosTopics, lookup_extrinsic
 from lcfusion.core.types import SensorFrame

@@ -13,7 +13,12 @@ frame 0.3 m above the laser. With ``--simulate`` the robot integrates the
 ``geometry_msgs/Twist`` commands it receives on ``--cmd-vel`` (a unicycle); its pose is
 published as ``nav_msgs/Odometry`` on ``--odom``.
 
-Commands on stdin, one per line: ``stop scan``, ``stop image``, ``stop odom``, ``quit``.
+With ``--scene coffee`` the world is instead the static synthetic scene of the detector's
+end-to-end tests: a poster of scikit-image's coffee photo 1.5 m ahead at 5° (640×480 camera
+0.2 m above the laser), which the real EfficientNet-Lite0 calls ``espresso``.
+
+Commands on stdin, one per line: ``stop scan``, ``stop image``, ``stop odom`` (and ``start …``
+to resume), ``quit``.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from lcfusion.adapters.ros1 import (
     odometry_to_msg,
     scan_to_msg,
 )
+from lcfusion.adapters.synthetic_scene import Poster, SyntheticScene, make_scene
 from lcfusion.core.geometry import laser_to_camera, project_points
 from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, Pose2D, Transform3D, Twist
 
@@ -94,6 +100,17 @@ def render(scan: LaserScan) -> np.ndarray:
     return image
 
 
+def coffee_scene() -> SyntheticScene:
+    """The coffee poster of ``tests/e2e/test_detect_cli.py`` (1.5 m ahead, 5° left)."""
+    from skimage import data
+
+    photo = data.coffee()
+    side = min(photo.shape[:2])
+    top, left = (photo.shape[0] - side) // 2, (photo.shape[1] - side) // 2
+    square = np.ascontiguousarray(photo[top : top + side, left : left + side])
+    return make_scene([Poster(square, 1.5, math.radians(5.0), 0.5, 0.5)])
+
+
 class World:
     """The simulated robot and its publishers."""
 
@@ -105,6 +122,9 @@ class World:
         self.rospy = rospy
         self.args = args
         self.objects: list[tuple[float, float, float]] = [tuple(o) for o in args.object]
+        self.scene = coffee_scene() if args.scene == "coffee" else None
+        self.camera = CAMERA if self.scene is None else self.scene.camera
+        self.extrinsic = EXTRINSIC if self.scene is None else self.scene.extrinsic
         self.pose = Pose2D(*args.start)
         self.command = Twist()
         self.lock = threading.Lock()
@@ -123,7 +143,7 @@ class World:
         """The camera optical frame's pose in the laser frame (a latched /tf_static)."""
         tf2_ros = importlib_module("tf2_ros")
         geometry_msgs = importlib_module("geometry_msgs.msg")
-        camera_in_laser = EXTRINSIC.laser_to_camera.inverse()
+        camera_in_laser = self.extrinsic.laser_to_camera.inverse()
         msg = geometry_msgs.TransformStamped()
         msg.header.stamp = self.rospy.Time.now()
         msg.header.frame_id = "laser"
@@ -166,26 +186,47 @@ class World:
                 self.step(period)
             with self.lock:
                 pose, command = self.pose, self.command
-            scan = LaserScan(
-                stamp, "laser", ANGLE_MIN, ANGLE_INCREMENT, 0.05, RANGE_MAX,
-                ray_cast(pose, self.objects),
-            )
+            scan = self.scan(pose, stamp)
             if "odom" not in self.stopped:
                 self.odom_pub.publish(odometry_to_msg(pose, command, stamp))
             if "scan" not in self.stopped:
                 self.scan_pub.publish(scan_to_msg(scan))
             if tick % image_every == 0:
-                self.info_pub.publish(camera_to_msg(CAMERA, stamp))
+                self.info_pub.publish(camera_to_msg(self.camera, stamp))
                 if "image" not in self.stopped:
-                    self.image_pub.publish(self.image_msg(render(scan), stamp))
+                    image = render(scan) if self.scene is None else self.scene.image
+                    self.image_pub.publish(self.image_msg(image, stamp))
             tick += 1
             next_time += period
             time.sleep(max(0.0, next_time - time.monotonic()))
 
+    def scan(self, pose: Pose2D, stamp: float) -> LaserScan:
+        """The scan seen from ``pose`` (or the static scene's scan), stamped ``stamp``."""
+        if self.scene is not None:
+            s = self.scene.scan
+            return LaserScan(
+                stamp,
+                s.frame_id,
+                s.angle_min_rad,
+                s.angle_increment_rad,
+                s.range_min_m,
+                s.range_max_m,
+                s.ranges_m,
+            )
+        return LaserScan(
+            stamp,
+            "laser",
+            ANGLE_MIN,
+            ANGLE_INCREMENT,
+            0.05,
+            RANGE_MAX,
+            ray_cast(pose, self.objects),
+        )
+
     def image_msg(self, rgb: np.ndarray, stamp: float) -> Any:
         """A raw or JPEG-compressed image message."""
         if not self.args.compressed:
-            return image_to_msg(rgb, stamp, CAMERA.frame_id)
+            return image_to_msg(rgb, stamp, self.camera.frame_id)
         import cv2
 
         sensor_msgs = importlib_module("sensor_msgs.msg")
@@ -193,7 +234,7 @@ class World:
         assert ok
         msg = sensor_msgs.CompressedImage(format="png", data=jpeg.tobytes())
         msg.header.stamp = self.rospy.Time.from_sec(stamp)
-        msg.header.frame_id = CAMERA.frame_id
+        msg.header.frame_id = self.camera.frame_id
         return msg
 
     def read_commands(self) -> None:
@@ -202,6 +243,8 @@ class World:
             words = line.split()
             if words[:1] == ["stop"] and len(words) == 2:
                 self.stopped.add(words[1])
+            elif words[:1] == ["start"] and len(words) == 2:
+                self.stopped.discard(words[1])
             elif words == ["quit"]:
                 self.stopped.add("quit")
             print(f"world: {line.strip()}", flush=True)
@@ -217,11 +260,20 @@ def importlib_module(name: str) -> Any:
 def main() -> None:
     """Parse the options and run the world."""
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--object", nargs=3, type=float, action="append", default=[],
-                        metavar=("X", "Y", "R"), help="cylinder in the world frame, metres")
-    parser.add_argument("--start", nargs=3, type=float, default=[0.0, 0.0, 0.0],
-                        metavar=("X", "Y", "THETA"))
+    parser.add_argument(
+        "--object",
+        nargs=3,
+        type=float,
+        action="append",
+        default=[],
+        metavar=("X", "Y", "R"),
+        help="cylinder in the world frame, metres",
+    )
+    parser.add_argument(
+        "--start", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "THETA")
+    )
     parser.add_argument("--simulate", action="store_true", help="integrate cmd_vel")
+    parser.add_argument("--scene", choices=("cylinders", "coffee"), default="cylinders")
     parser.add_argument("--compressed", action="store_true", help="publish PNG CompressedImage")
     parser.add_argument("--scan-rate", type=float, default=30.0)
     parser.add_argument("--image-rate", type=float, default=10.0)
@@ -236,8 +288,12 @@ def main() -> None:
     world = World(args)
     threading.Thread(target=world.read_commands, daemon=True).start()
     print("world: running", flush=True)
-    world.run()
-    rospy.signal_shutdown("world finished")
+    try:
+        world.run()
+    except KeyboardInterrupt:
+        print("world: interrupted", flush=True)
+    finally:
+        rospy.signal_shutdown("world finished")
 
 
 if __name__ == "__main__":

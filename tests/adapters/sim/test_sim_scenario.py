@@ -42,8 +42,15 @@ def test_default_scenario_is_the_thesis_lab_run() -> None:
 
 
 def test_unknown_key_is_rejected_naming_its_path() -> None:
-    data = _minimal(obstacles=[{"position_m": [1, 1], "colour": [1, 0, 0],
-                                "geometry": {"shape": "box", "size_m": [1, 1, 1]}}])
+    data = _minimal(
+        obstacles=[
+            {
+                "position_m": [1, 1],
+                "colour": [1, 0, 0],
+                "geometry": {"shape": "box", "size_m": [1, 1, 1]},
+            }
+        ]
+    )
     with pytest.raises(ScenarioError, match=r"obstacles\.0\.colour: unknown key"):
         parse_scenario(data)
 
@@ -54,15 +61,23 @@ def test_wrong_type_names_the_field() -> None:
 
 
 def test_missing_texture_file_names_the_field(tmp_path: Path) -> None:
-    obj = {"label": "espresso", "position_m": [2, 2], "texture": {"file": "nope.png"},
-           "geometry": {"shape": "box", "size_m": [0.5, 0.5, 0.5]}}
+    obj = {
+        "label": "espresso",
+        "position_m": [2, 2],
+        "texture": {"file": "nope.png"},
+        "geometry": {"shape": "box", "size_m": [0.5, 0.5, 0.5]},
+    }
     with pytest.raises(ScenarioError, match=r"objects\.0\.texture\.file: no image file 'nope.png'"):
         parse_scenario(_minimal(objects=[obj]), base_dir=tmp_path)
 
 
 def test_texture_needs_exactly_one_source() -> None:
-    obj = {"label": "x", "position_m": [2, 2], "texture": {"skimage": "coffee", "file": "a.png"},
-           "geometry": {"shape": "box", "size_m": [0.5, 0.5, 0.5]}}
+    obj = {
+        "label": "x",
+        "position_m": [2, 2],
+        "texture": {"skimage": "coffee", "file": "a.png"},
+        "geometry": {"shape": "box", "size_m": [0.5, 0.5, 0.5]},
+    }
     with pytest.raises(ScenarioError, match=r"objects\.0\.texture.*exactly one"):
         parse_scenario(_minimal(objects=[obj]))
 
@@ -78,21 +93,30 @@ def test_texture_file_resolves_relative_to_the_scenario_file(tmp_path: Path) -> 
 
 
 def test_start_overlapping_an_obstacle_is_rejected() -> None:
-    near = {"name": "crate", "position_m": [0.3, 0.0],
-            "geometry": {"shape": "box", "size_m": [0.2, 0.2, 0.5]}}
+    near = {
+        "name": "crate",
+        "position_m": [0.3, 0.0],
+        "geometry": {"shape": "box", "size_m": [0.2, 0.2, 0.5]},
+    }
     with pytest.raises(ScenarioError, match=r"robot\.start: .*overlaps obstacles\.0 'crate'"):
         parse_scenario(_minimal(obstacles=[near]))
 
 
 def test_start_overlapping_a_cylinder_object_is_rejected() -> None:
-    obj = {"label": "cup", "position_m": [0.0, 0.4], "texture": {"skimage": "coffee"},
-           "geometry": {"shape": "cylinder", "radius_m": 0.2, "height_m": 0.5}}
+    obj = {
+        "label": "cup",
+        "position_m": [0.0, 0.4],
+        "texture": {"skimage": "coffee"},
+        "geometry": {"shape": "cylinder", "radius_m": 0.2, "height_m": 0.5},
+    }
     with pytest.raises(ScenarioError, match=r"robot\.start: .*overlaps objects\.0"):
         parse_scenario(_minimal(objects=[obj]))
 
 
 def test_goal_outside_the_room_is_rejected() -> None:
-    with pytest.raises(ScenarioError, match=r"mission\.goal: \(30\.0, 3\.0\) m is outside the room"):
+    with pytest.raises(
+        ScenarioError, match=r"mission\.goal: \(30\.0, 3\.0\) m is outside the room"
+    ):
         parse_scenario({"name": "t", "mission": {"goal": {"x_m": 30.0, "y_m": 3.0}}})
 
 
@@ -107,7 +131,9 @@ def test_missing_mission_is_named() -> None:
 
 
 def test_unknown_scenario_name_lists_the_bundled_ones() -> None:
-    with pytest.raises(ScenarioError, match=r"'moon_base' is neither a bundled scenario \(.*thesis_lab"):
+    with pytest.raises(
+        ScenarioError, match=r"'moon_base' is neither a bundled scenario \(.*thesis_lab"
+    ):
         load_scenario("moon_base")
 
 
@@ -121,10 +147,21 @@ def test_non_mapping_and_invalid_yaml_are_rejected(tmp_path: Path) -> None:
 
 
 def test_footprint_distance_of_a_rotated_box_and_a_cylinder() -> None:
-    scenario = parse_scenario(_minimal(obstacles=[
-        {"position_m": [2.0, 0.0], "yaw_deg": 45.0, "geometry": {"shape": "box", "size_m": [1, 1, 1]}},
-        {"position_m": [0.0, 2.0], "geometry": {"shape": "cylinder", "radius_m": 0.5, "height_m": 1}},
-    ]))
+    scenario = parse_scenario(
+        _minimal(
+            obstacles=[
+                {
+                    "position_m": [2.0, 0.0],
+                    "yaw_deg": 45.0,
+                    "geometry": {"shape": "box", "size_m": [1, 1, 1]},
+                },
+                {
+                    "position_m": [0.0, 2.0],
+                    "geometry": {"shape": "cylinder", "radius_m": 0.5, "height_m": 1},
+                },
+            ]
+        )
+    )
     box, cylinder = scenario.obstacles
     # The 45°-rotated unit square reaches √2/2 along the world X axis from its centre.
     assert footprint_distance_m(box, 0.0, 0.0) == pytest.approx(2.0 - math.sqrt(0.5))

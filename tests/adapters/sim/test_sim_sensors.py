@@ -74,8 +74,9 @@ def test_laser_noise_has_the_configured_spread_and_follows_the_seed(
 
 
 def _segmentation(sim: Any, mujoco_module: Any) -> np.ndarray:
-    renderer = mujoco_module.Renderer(sim.mj_model, sim.camera_model.height_px,
-                                      sim.camera_model.width_px)
+    renderer = mujoco_module.Renderer(
+        sim.mj_model, sim.camera_model.height_px, sim.camera_model.width_px
+    )
     renderer.enable_segmentation_rendering()
     renderer.update_scene(sim.mj_data, camera=CAMERA_NAME)
     segmentation = np.array(renderer.render())
@@ -86,14 +87,17 @@ def _segmentation(sim: Any, mujoco_module: Any) -> np.ndarray:
 @pytest.mark.usefixtures("can_render")
 @pytest.mark.parametrize("pitch_deg", [0.0, 12.0])
 def test_camera_model_projects_a_box_corner_onto_its_rendered_pixel(
-    empty_room: Callable[..., Scenario], make_sim: Callable[..., Any], mujoco_module: Any,
+    empty_room: Callable[..., Scenario],
+    make_sim: Callable[..., Any],
+    mujoco_module: Any,
     pitch_deg: float,
 ) -> None:
     # A tall box up and to the left of the optical axis: the top-left corner of its front face
     # (x = 2.0, y = 0.9, z = 1.1 in the world) is the top-left extreme of its silhouette.
     box = {"position_m": [2.3, 0.6], "geometry": {"shape": "box", "size_m": [0.6, 0.6, 1.1]}}
-    scenario = empty_room(obstacles=[box], camera={"width_px": 320, "height_px": 240,
-                                                   "pitch_down_deg": pitch_deg})
+    scenario = empty_room(
+        obstacles=[box], camera={"width_px": 320, "height_px": 240, "pitch_down_deg": pitch_deg}
+    )
     sim = make_sim(scenario)
     segmentation = _segmentation(sim, mujoco_module)
     box_id = mujoco_module.mj_name2id(sim.mj_model, mujoco_module.mjtObj.mjOBJ_GEOM, "obstacle_0")

@@ -65,16 +65,21 @@ class ExportReport:
         )
 
 
-def check_crops(n: int = 4, seed: int = 0) -> list[UInt8Image]:
-    """Deterministic RGB test crops of assorted sizes and aspect ratios (noise + gradients)."""
+def check_crops(seed: int = 0) -> list[UInt8Image]:
+    """The default agreement-check batch: two real photos and two noisy gradients.
+
+    scikit-image's ``coffee`` (400×600) and ``chelsea`` (300×451) give the peaked outputs of
+    real inputs; a 120×480 and a 61×97 noisy ramp exercise extreme aspect ratios and
+    enlargement.
+    """
+    from skimage import data
+
     rng = np.random.default_rng(seed)
-    sizes = [(300, 200), (120, 480), (256, 256), (97, 61)]
-    crops: list[UInt8Image] = []
-    for i in range(n):
-        h, w = sizes[i % len(sizes)]
+    crops: list[UInt8Image] = [data.coffee(), data.chelsea()]  # type: ignore[no-untyped-call]
+    for h, w in [(120, 480), (61, 97)]:
         ramp = np.linspace(0, 255, w, dtype=np.float64)[None, :, None]
         noise = rng.normal(0.0, 40.0, size=(h, w, 3))
-        crops.append(np.clip(ramp + noise + 30.0 * i, 0, 255).astype(np.uint8))
+        crops.append(np.clip(ramp + noise, 0, 255).astype(np.uint8))
     return crops
 
 

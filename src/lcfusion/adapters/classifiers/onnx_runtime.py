@@ -4,8 +4,8 @@ The model must take one float32 NCHW input (3 channels) and return (N, n_classes
 Its :class:`~lcfusion.core.preprocessing.ModelSpec` comes from, in order: the ``spec``
 argument; the JSON that :mod:`.export` stores in the model's metadata under
 :data:`SPEC_METADATA_KEY`; or, for a foreign 1000-class model, the standard ImageNet policy
-(short side 256, centre crop to the model's input size, ImageNet mean/std) with the ImageNet
-label set.
+(short side 256/224 of the model's input size, centre crop, ImageNet mean/std) with the
+ImageNet label set.
 
 onnxruntime is imported only in this module.
 """
@@ -119,10 +119,11 @@ class OnnxClassifier(BatchClassifier):
                 spec = spec_from_metadata(metadata[SPEC_METADATA_KEY], str(path))
             elif n_out == 1000:
                 size = side if isinstance(side, int) else 224
+                # The usual ImageNet crop ratio: 224 of 256.
                 spec = ModelSpec(
                     name=path.stem,
                     labels=imagenet_labels(),
-                    preprocessing=Preprocessing.imagenet(input_size=size),
+                    preprocessing=Preprocessing.imagenet(round(size * 256 / 224), size),
                 )
             else:
                 raise ClassifierError(

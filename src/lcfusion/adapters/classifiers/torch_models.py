@@ -157,7 +157,8 @@ def build_resnet18(weights: Path | None = None, download: bool = False) -> torch
     state = load_state_dict_file(path)
     _check_state_dict(state, model.state_dict(), str(path))
     model.load_state_dict(state, strict=True)
-    return model.eval()
+    module: torch.nn.Module = model.eval()
+    return module
 
 
 class TorchClassifier(BatchClassifier):

@@ -10,7 +10,10 @@ type is a :class:`~lcfusion.errors.BagError`.
 from __future__ import annotations
 
 import posixpath
+from array import array
 from dataclasses import dataclass
+
+import numpy as np
 
 from lcfusion.adapters.rosbag.convert import stamp_of
 from lcfusion.adapters.rosbag.reader import (
@@ -97,17 +100,19 @@ def select_topics(
 def bag_info(reader: BagReader, selection: TopicSelection | None = None) -> dict[str, object]:
     """The ``bag-info --json`` record of an open bag (one streaming pass over its messages).
 
-    ``rate_hz`` is ``(count − 1) / span`` of the header stamps when the topic's messages have a
-    header with non-zero stamps, else of the log times (``rate_source`` says which); ``None``
-    for a topic with a single message. ``start``/``end`` are log times (seconds since the
-    epoch).
+    Per topic, ``rate_hz`` is 1 / the median interval between successive header stamps (the
+    sensor's rate, robust to gaps in extracted bags, like ``rosbag info --freq``) and
+    ``mean_rate_hz`` is ``(count − 1) / span``. Both use the header stamps when every message
+    of the topic has a non-zero one, else the log times (``rate_source`` says which); ``None``
+    for a topic with fewer than two distinct times. ``start``/``end`` are log times (seconds
+    since the epoch). Holds 16 bytes per message while it runs.
     """
     chosen = selection if selection is not None else select_topics(reader)
-    spans: dict[str, list[float]] = {}  # topic -> [first, last, count] per time base
-    header_spans: dict[str, list[float]] = {}
+    log_times: dict[str, array[float]] = {}
+    header_times: dict[str, array[float]] = {}
     undecodable: dict[str, int] = {}
     for message in reader.messages():
-        _extend(spans, message.topic, message.log_time_s)
+        log_times.setdefault(message.topic, array("d")).append(message.log_time_s)
         try:
             decoded = message.decode()
         except BagError:
@@ -118,17 +123,18 @@ def bag_info(reader: BagReader, selection: TopicSelection | None = None) -> dict
         except AttributeError:  # no header (TF, marker arrays): log times only
             continue
         if stamp > 0.0:
-            _extend(header_spans, message.topic, stamp)
+            header_times.setdefault(message.topic, array("d")).append(stamp)
     topics = []
     for topic in reader.topics():
-        use_header = topic.name in header_spans and header_spans[topic.name][2] == topic.count
-        first, last, n = (header_spans if use_header else spans).get(topic.name, [0.0, 0.0, 0])
-        rate = (n - 1) / (last - first) if n > 1 and last > first else None
+        use_header = len(header_times.get(topic.name, ())) == topic.count
+        times = (header_times if use_header else log_times).get(topic.name, array("d"))
+        rate, mean_rate = _rates(times)
         entry: dict[str, object] = {
             "name": topic.name,
             "type": ros1_type_name(topic.msgtype),
             "count": topic.count,
             "rate_hz": rate,
+            "mean_rate_hz": mean_rate,
             "rate_source": "header" if use_header else "log",
         }
         if undecodable.get(topic.name):
@@ -146,9 +152,11 @@ def bag_info(reader: BagReader, selection: TopicSelection | None = None) -> dict
     }
 
 
-def _extend(spans: dict[str, list[float]], topic: str, t: float) -> None:
-    span = spans.get(topic)
-    if span is None:
-        spans[topic] = [t, t, 1]
-    else:
-        span[0], span[1], span[2] = min(span[0], t), max(span[1], t), span[2] + 1
+def _rates(times: array[float]) -> tuple[float | None, float | None]:
+    """(1 / median interval, (n − 1) / span) of the times, Hz; ``None`` when undefined."""
+    ordered = np.sort(np.frombuffer(times, dtype=np.float64))
+    if ordered.size < 2 or ordered[-1] <= ordered[0]:
+        return None, None
+    intervals = np.diff(ordered)
+    median = float(np.median(intervals[intervals > 0.0]))
+    return 1.0 / median, (ordered.size - 1) / float(ordered[-1] - ordered[0])

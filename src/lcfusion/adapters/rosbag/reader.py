@@ -121,7 +121,14 @@ class BagReader:
                 "assertion in the index reader); re-index it with `rosbag reindex` and retry"
             ) from err
         except (AnyReaderError, ReaderError, OSError, ValueError, KeyError) as err:
-            raise BagError(f"cannot read bag {self.path}: {err or type(err).__name__}") from err
+            detail = " ".join(str(a) for a in err.args) or type(err).__name__
+            hint = (
+                " (the file looks truncated: a recording cut short has no index; "
+                "`rosbag reindex` can rebuild it)"
+                if "index" in detail.lower()
+                else ""
+            )
+            raise BagError(f"cannot read bag {self.path}: {detail}{hint}") from err
 
     def _open(self) -> None:
         with self.path.open("rb") as handle:

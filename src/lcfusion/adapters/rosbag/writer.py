@@ -53,8 +53,8 @@ class BagWriter:
         """Create the bag at ``path`` (which must not exist yet)."""
         self.path = Path(path)
         self._store = ros1_typestore()
-        self._writer = Writer(self.path)
         try:
+            self._writer = Writer(self.path)
             self._writer.open()
         except (WriterError, OSError) as err:
             raise BagError(f"cannot create bag {self.path}: {err}") from err

@@ -14,7 +14,7 @@ from lcfusion.adapters.sim.scenario import (
     load_scenario,
     parse_scenario,
 )
-from lcfusion.adapters.sim.simulator import MujocoSimulator, camera_model_for, integrate_pose
+from lcfusion.adapters.sim.simulator import MujocoSimulator, camera_model_for
 from lcfusion.adapters.sim.world import build_world, laser_to_camera_extrinsic
 
 __all__ = [
@@ -23,7 +23,6 @@ __all__ = [
     "Scenario",
     "build_world",
     "camera_model_for",
-    "integrate_pose",
     "laser_to_camera_extrinsic",
     "list_scenarios",
     "load_scenario",

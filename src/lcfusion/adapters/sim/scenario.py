@@ -165,7 +165,7 @@ class ObjectSpec(ObstacleSpec):
     """
 
     label: str = Field(min_length=1)
-    texture: TextureSpec  # type: ignore[assignment]
+    texture: TextureSpec
 
 
 class RobotSpec(_Strict):
@@ -201,7 +201,7 @@ class LaserSpec(_Strict):
     @property
     def n_beams(self) -> int:
         """Number of beams (both ends of the aperture included)."""
-        return int(round(self.fov_deg / self.resolution_deg)) + 1
+        return round(self.fov_deg / self.resolution_deg) + 1
 
 
 class CameraSpec(_Strict):
@@ -210,6 +210,8 @@ class CameraSpec(_Strict):
     ``offset_from_laser_m`` is the camera centre in the laser frame (X forward, Y left, Z up);
     ``pitch_down_deg`` tilts the optical axis towards the floor. ``fovy_deg`` is the vertical
     field of view; pixels are square, so fx = fy = (height_px / 2) / tan(fovy / 2).
+    ``antialias_samples`` is the renderer's multisampling (0 = off: software rendering is
+    about twice as fast without it).
     """
 
     width_px: Annotated[int, Field(gt=0, le=4096)] = 640
@@ -218,6 +220,7 @@ class CameraSpec(_Strict):
     offset_from_laser_m: tuple[float, float, float] = (0.0, 0.015, 0.591)
     pitch_down_deg: Annotated[float, Field(ge=-60.0, le=60.0)] = 15.0
     rate_hz: Positive = 10.0
+    antialias_samples: Literal[0, 2, 4, 8] = 0
 
 
 class GoalSpec(PoseSpec):
@@ -231,15 +234,18 @@ class MissionSpec(_Strict):
     """What the robot should do: reach ``goal``, stopping at objects of interest on the way.
 
     ``interest_labels`` defaults to the labels of the scenario's objects; ``dwell_s`` is how
-    long the robot waits at each (sim seconds); ``time_limit_s`` ends the run.
+    long the robot waits at each (sim seconds); ``time_limit_s`` ends the run. A detection
+    stops the robot when its voting score is at least ``min_score`` (cumulative voting sums
+    the probabilities of the three boxes, so 1.0 is a mean of 1/3) and its range at most
+    ``max_detection_distance_m``.
     """
 
     goal: GoalSpec
     interest_labels: tuple[str, ...] | None = None
     dwell_s: NonNegative = 10.0
     time_limit_s: Positive = 120.0
-    max_detection_distance_m: Positive = 2.5
-    min_score: NonNegative = 0.5
+    max_detection_distance_m: Positive = 2.0
+    min_score: NonNegative = 1.0
 
 
 class Scenario(_Strict):
@@ -353,7 +359,9 @@ def parse_scenario(data: object, base_dir: Path | str = ".", source: str = "<dat
         ScenarioError: naming the first offending field.
     """
     if not isinstance(data, dict):
-        msg = f"a scenario must be a mapping at the top level, got {type(data).__name__} in {source}"
+        msg = (
+            f"a scenario must be a mapping at the top level, got {type(data).__name__} in {source}"
+        )
         raise ScenarioError(msg)
     try:
         scenario = Scenario.model_validate({**data, "base_dir": str(base_dir)})

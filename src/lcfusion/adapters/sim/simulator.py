@@ -12,14 +12,18 @@ ticks where the camera (``camera.rate_hz``) fires and ``image=None`` otherwise. 
 over by a long ``sleep`` are skipped, as a live sensor's messages would be.
 
 The robot is kinematic: its pose follows the commanded (v, ω) exactly, integrated about the
-instantaneous centre of curvature, and is written into the robot's free joint; MuJoCo's
-collision detection then reports contacts with walls, obstacles and objects. Odometry equals
-the ground truth (no slip is simulated); both are in ``SensorFrame.extras``.
+instantaneous centre of curvature (:func:`lcfusion.core.navigation.kinematics.integrate_pose`)
+and written into the robot's free joint; MuJoCo's collision detection then reports contacts
+with walls, obstacles and objects, and a step into contact is undone (the robot stops at the
+obstacle, as a bumper would stop it). Odometry (``SensorFrame.pose``) equals the ground truth
+(no slip is simulated). ``SensorFrame.extras`` holds ``ground_truth`` (:class:`Pose2D`),
+``collisions`` (events so far), ``in_collision`` (bool) and ``command`` (the held twist).
 """
 
 from __future__ import annotations
 
 import ctypes.util
+import importlib
 import math
 import os
 from types import ModuleType
@@ -36,6 +40,7 @@ from lcfusion.adapters.sim.world import (
     build_world,
     laser_to_camera_extrinsic,
 )
+from lcfusion.core.navigation.kinematics import integrate_pose
 from lcfusion.core.types import (
     CameraModel,
     Extrinsic,
@@ -48,7 +53,7 @@ from lcfusion.core.types import (
 )
 from lcfusion.errors import SimulationError
 
-__all__ = ["MujocoSimulator", "camera_model_for", "import_mujoco", "integrate_pose"]
+__all__ = ["MujocoSimulator", "camera_model_for", "import_mujoco"]
 
 #: Tolerance when comparing sim times, seconds (ticks are computed from integer counts).
 _TIME_EPS_S = 1e-9
@@ -63,11 +68,11 @@ def import_mujoco() -> ModuleType:
         use_osmesa = ctypes.util.find_library("EGL") is None and ctypes.util.find_library("OSMesa")
         os.environ["MUJOCO_GL"] = "osmesa" if use_osmesa else "egl"
     try:
-        import mujoco
+        module = importlib.import_module("mujoco")
     except ImportError as err:
         msg = "the simulator needs MuJoCo: pip install 'lcfusion[sim]'"
         raise SimulationError(msg) from err
-    return mujoco
+    return module
 
 
 def camera_model_for(width_px: int, height_px: int, fovy_deg: float, frame_id: str) -> CameraModel:
@@ -78,30 +83,14 @@ def camera_model_for(width_px: int, height_px: int, fovy_deg: float, frame_id: s
     """
     focal = (height_px / 2.0) / math.tan(math.radians(fovy_deg) / 2.0)
     return CameraModel.from_intrinsics(
-        focal, focal, (width_px - 1) / 2.0, (height_px - 1) / 2.0, width_px, height_px,
+        focal,
+        focal,
+        (width_px - 1) / 2.0,
+        (height_px - 1) / 2.0,
+        width_px,
+        height_px,
         frame_id=frame_id,
     )
-
-
-def integrate_pose(pose: Pose2D, command: Twist, dt_s: float) -> Pose2D:
-    """Exact differential-drive motion for ``dt_s`` seconds at constant (v, ω).
-
-    About the instantaneous centre of curvature, radius R = v/ω:
-    x' = x + R(sin(θ + ωdt) − sin θ), y' = y − R(cos(θ + ωdt) − cos θ); the straight-line
-    limit (|ω·dt| tiny) uses the second-order expansion instead of dividing by ω.
-    """
-    v, w = command.linear_mps, command.angular_radps
-    theta = pose.theta_rad
-    dtheta = w * dt_s
-    if abs(dtheta) < 1e-9:
-        dx = v * dt_s * (math.cos(theta) - 0.5 * dtheta * math.sin(theta))
-        dy = v * dt_s * (math.sin(theta) + 0.5 * dtheta * math.cos(theta))
-    else:
-        radius = v / w
-        dx = radius * (math.sin(theta + dtheta) - math.sin(theta))
-        dy = -radius * (math.cos(theta + dtheta) - math.cos(theta))
-    new_theta = math.atan2(math.sin(theta + dtheta), math.cos(theta + dtheta))
-    return Pose2D(pose.x_m + dx, pose.y_m + dy, new_theta)
 
 
 class MujocoSimulator:
@@ -153,7 +142,9 @@ class MujocoSimulator:
         self._laser_dt = 1.0 / laser.rate_hz
         self._camera_dt = 1.0 / scenario.camera.rate_hz
         self._camera = camera_model_for(
-            scenario.camera.width_px, scenario.camera.height_px, scenario.camera.fovy_deg,
+            scenario.camera.width_px,
+            scenario.camera.height_px,
+            scenario.camera.fovy_deg,
             "camera_optical",
         )
         self._extrinsic = laser_to_camera_extrinsic(scenario.camera)
@@ -176,7 +167,7 @@ class MujocoSimulator:
         self._time_s = 0.0
         self._next_laser_tick = 0
         self._next_camera_time_s = 0.0
-        self._in_contact = False
+        self._blocked = False
         self._collisions = 0
         self._contact_geoms: set[str] = set()
         self._apply_pose()
@@ -200,6 +191,11 @@ class MujocoSimulator:
     def collisions(self) -> int:
         """Number of collision events so far (a contact that starts counts once)."""
         return self._collisions
+
+    @property
+    def blocked(self) -> bool:
+        """Whether the last motion step was stopped by a collision."""
+        return self._blocked
 
     @property
     def contact_geoms(self) -> frozenset[str]:
@@ -261,9 +257,9 @@ class MujocoSimulator:
             periods = math.floor((tick_time + _TIME_EPS_S) / self._camera_dt) + 1
             self._next_camera_time_s = periods * self._camera_dt
         extras: dict[str, object] = {
-            "true_pose": self._pose,
+            "ground_truth": self._pose,
             "collisions": self._collisions,
-            "in_collision": self._in_contact,
+            "in_collision": self._blocked,
             "command": self._command,
         }
         return SensorFrame(
@@ -288,8 +284,18 @@ class MujocoSimulator:
         geom_ids = np.full(angles.size, -1, dtype=np.int32)
         distances = np.full(angles.size, -1.0)
         mj.mj_multiRay(
-            self._model, self._data, origin, directions.reshape(-1), None, 1,
-            self._robot_body, geom_ids, distances, None, angles.size, laser.range_max_m,
+            self._model,
+            self._data,
+            origin,
+            directions.reshape(-1),
+            None,
+            1,
+            self._robot_body,
+            geom_ids,
+            distances,
+            None,
+            angles.size,
+            laser.range_max_m,
         )
         ranges: FloatArray = np.where(
             (distances >= 0.0) & (distances <= laser.range_max_m), distances, np.inf
@@ -322,19 +328,36 @@ class MujocoSimulator:
             self._renderer = None
 
     def _advance_to(self, target_s: float) -> None:
-        # Sub-steps no longer than a laser period keep collision checks from tunnelling.
+        # Sub-steps no longer than a laser period keep collision checks from tunnelling. A
+        # sub-step that would make the robot touch something is undone: the robot is blocked
+        # (as a bumper would stop it) and one collision event is counted until it moves freely.
         while self._time_s < target_s - _TIME_EPS_S:
             dt = min(self._laser_dt, target_s - self._time_s)
+            previous = self._pose
             self._pose = integrate_pose(self._pose, self._command, dt)
             self._time_s += dt
-            self._apply_pose()
+            if self._apply_pose():
+                if not self._blocked:
+                    self._collisions += 1
+                self._blocked = True
+                self._pose = previous
+                self._apply_pose()
+            else:
+                self._blocked = False
         self._time_s = max(self._time_s, target_s)
 
-    def _apply_pose(self) -> None:
+    def _apply_pose(self) -> bool:
+        """Write the pose into MuJoCo and run collision detection; True when touching."""
         mj = self._mj
         half = self._pose.theta_rad / 2.0
         self._data.qpos[:7] = [
-            self._pose.x_m, self._pose.y_m, 0.0, math.cos(half), 0.0, 0.0, math.sin(half),
+            self._pose.x_m,
+            self._pose.y_m,
+            0.0,
+            math.cos(half),
+            0.0,
+            0.0,
+            math.sin(half),
         ]
         self._data.qvel[:] = 0.0
         mj.mj_forward(self._model, self._data)
@@ -345,9 +368,7 @@ class MujocoSimulator:
                 other = pair[1] if pair[0] == self._collider else pair[0]
                 self._contact_geoms.add(self._geom_names[other])
                 touching = True
-        if touching and not self._in_contact:
-            self._collisions += 1
-        self._in_contact = touching
+        return touching
 
     def __enter__(self) -> MujocoSimulator:
         return self

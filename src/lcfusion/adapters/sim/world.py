@@ -27,7 +27,7 @@ from lcfusion.adapters.sim.scenario import (
     TextureSpec,
     resolve_texture_path,
 )
-from lcfusion.core.types import Extrinsic, Transform3D, UInt8Image
+from lcfusion.core.types import Extrinsic, FloatArray, Transform3D, UInt8Image
 from lcfusion.errors import ScenarioError
 
 __all__ = [
@@ -50,10 +50,13 @@ LASER_SITE = "laser"
 #: Side of the square face images a cube texture is built from, pixels.
 _FACE_PX = 512
 
-# MuJoCo lays a cube texture's faces out so that the photo looks upright only when each side
-# face image is pre-rotated by these quarter turns (np.rot90); measured by rendering each face
-# head-on and matching it against the eight flips/rotations of the source image.
-_FACE_QUARTER_TURNS = {"right": 1, "left": 3, "up": 2, "down": 0, "front": 0, "back": 0}
+# MuJoCo lays a cube texture's side faces (±X "right"/"left", ±Y "up"/"down") out so that the
+# photo looks upright only when each face image is pre-rotated by these quarter turns
+# (np.rot90); measured by rendering each face head-on and matching it against the eight
+# flips/rotations of the source image. The ±Z faces ("front"/"back": top and bottom) stay
+# plain, like a carton printed on its sides.
+_SIDE_QUARTER_TURNS = {"right": 1, "left": 3, "up": 2, "down": 0}
+_PLAIN_FACES = ("front", "back")
 
 
 @dataclass(frozen=True)
@@ -76,10 +79,11 @@ def load_texture_image(scenario: Scenario, texture: TextureSpec) -> UInt8Image:
         if bgr is None:
             msg = f"texture file {path} is not a readable image"
             raise ScenarioError(msg)
-        image = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        image = np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
     if image.ndim == 2:
         image = np.stack([image] * 3, axis=-1)
-    return np.ascontiguousarray(image[..., :3])
+    rgb: UInt8Image = np.ascontiguousarray(image[..., :3])
+    return rgb
 
 
 def _png(image: UInt8Image) -> bytes:
@@ -90,11 +94,11 @@ def _png(image: UInt8Image) -> bytes:
     return bytes(encoded.tobytes())
 
 
-def _vec(values: tuple[float, ...] | list[float] | np.ndarray) -> str:
+def _vec(values: tuple[float, ...] | list[float] | FloatArray) -> str:
     return " ".join(f"{float(v):.6g}" for v in values)
 
 
-def camera_axes_in_laser(camera: CameraSpec) -> np.ndarray:
+def camera_axes_in_laser(camera: CameraSpec) -> FloatArray:
     """Rows: the optical frame's X (right), Y (down), Z (forward) axes in the laser frame."""
     pitch = math.radians(camera.pitch_down_deg)
     z_axis = np.array([math.cos(pitch), 0.0, -math.sin(pitch)])
@@ -121,20 +125,33 @@ def _solid_geom(solid: ObstacleSpec, name: str, material: str | None) -> str:
         shape = f'type="cylinder" size="{solid.geometry.radius_m:.6g} {height / 2:.6g}"'
     look = f'material="{material}"' if material else f'rgba="{_vec((*solid.color, 1.0))}"'
     return (
-        f"<geom name={quoteattr(name)} {shape} pos=\"{_vec((x, y, height / 2))}\" "
+        f'<geom name={quoteattr(name)} {shape} pos="{_vec((x, y, height / 2))}" '
         f'euler="0 0 {solid.yaw_deg:.6g}" {look} contype="1" conaffinity="1"/>'
     )
 
 
 def _texture_assets(
-    scenario: Scenario, key: str, texture: TextureSpec, assets: dict[str, bytes]
+    scenario: Scenario,
+    key: str,
+    solid: ObstacleSpec,
+    texture: TextureSpec,
+    assets: dict[str, bytes],
 ) -> str:
     photo = load_texture_image(scenario, texture)
-    square = cv2.resize(photo, (_FACE_PX, _FACE_PX), interpolation=cv2.INTER_AREA)
+    square = np.asarray(
+        cv2.resize(photo, (_FACE_PX, _FACE_PX), interpolation=cv2.INTER_AREA), dtype=np.uint8
+    )
+    plain = np.empty_like(square)
+    plain[:] = np.round(np.asarray(solid.color) * 255.0).astype(np.uint8)
+    faces: dict[str, UInt8Image] = {
+        face: np.ascontiguousarray(np.rot90(square, turns))
+        for face, turns in _SIDE_QUARTER_TURNS.items()
+    }
+    faces.update(dict.fromkeys(_PLAIN_FACES, plain))
     files = []
-    for face, turns in _FACE_QUARTER_TURNS.items():
+    for face, image in faces.items():
         filename = f"{key}_{face}.png"
-        assets[filename] = _png(np.rot90(square, turns))
+        assets[filename] = _png(image)
         files.append(f'file{face}="{filename}"')
     return (
         f'<texture name="{key}" type="cube" {" ".join(files)}/>'
@@ -219,7 +236,7 @@ def build_world(scenario: Scenario) -> MjcfWorld:
             key = f"{group}_{index}"
             material = None
             if solid.texture is not None:
-                materials.append(_texture_assets(scenario, key, solid.texture, assets))
+                materials.append(_texture_assets(scenario, key, solid, solid.texture, assets))
                 material = key
             geoms.append(_solid_geom(solid, key, material))
     cx = (room.x_min_m + room.x_max_m) / 2
@@ -232,9 +249,9 @@ def build_world(scenario: Scenario) -> MjcfWorld:
 <compiler angle="degree"/>
 <option gravity="0 0 0"/>
 <visual>
-  <quality shadowsize="0"/>
+  <quality shadowsize="0" offsamples="{scenario.camera.antialias_samples}"/>
   <global offwidth="{off_w}" offheight="{off_h}"/>
-  <headlight ambient="0.45 0.45 0.45" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
+  <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
   <map znear="0.01"/>
 </visual>
 <asset>

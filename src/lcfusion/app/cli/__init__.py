@@ -19,7 +19,15 @@ from lcfusion.errors import LcfusionError
 __all__ = ["build_parser", "main"]
 
 #: Command modules, in the order their commands appear in ``lcfusion --help``.
-COMMAND_MODULES: tuple[str, ...] = ("lcfusion.app.cli.cluster",)
+COMMAND_MODULES: tuple[str, ...] = (
+    "lcfusion.app.cli.localise",
+    "lcfusion.app.cli.bag",
+    "lcfusion.app.cli.calibrate",
+    "lcfusion.app.cli.export_onnx",
+    "lcfusion.app.cli.detect",
+    "lcfusion.app.cli.ros",
+    "lcfusion.app.cli.demo",
+)
 
 Handler = Callable[[argparse.Namespace], int]
 

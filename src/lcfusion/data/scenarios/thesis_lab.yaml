@@ -1,7 +1,8 @@
 # The thesis' laboratory proof of concept (Figs. 4.6-4.12), rebuilt for the simulator.
 # Start at the origin facing +X, reach (5, 5.2) m with a final heading of 15 degrees, avoid the
-# carton boxes on the way and stop in front of the object of interest (a box printed with
-# scikit-image's coffee photo, which EfficientNet-Lite0 reads as "espresso").
+# carton boxes on the way (carton_2 stands on the straight line to the goal) and stop in front
+# of the object of interest beside the path (a box printed with scikit-image's coffee photo,
+# which EfficientNet-Lite0 reads as "espresso").
 # Units: metres and degrees; world frame X east, Y north, Z up. See docs/simulator.md.
 name: thesis_lab
 description: Lab run of the thesis - carton boxes between start and goal, an espresso box on the floor.
@@ -14,10 +15,10 @@ room:
   wall_height_m: 1.2
 obstacles:
   - name: carton_1
-    position_m: [1.1, 2.6]
+    position_m: [1.0, 2.4]
     geometry: {shape: box, size_m: [0.5, 0.5, 0.55]}
   - name: carton_2
-    position_m: [3.6, 4.5]
+    position_m: [3.4, 3.6]
     yaw_deg: 20
     geometry: {shape: box, size_m: [0.5, 0.6, 0.5]}
   - name: carton_3
@@ -31,8 +32,8 @@ obstacles:
 objects:
   - name: espresso_box
     label: espresso
-    position_m: [2.6, 2.1]
-    yaw_deg: 45
+    position_m: [2.9, 2.0]
+    yaw_deg: 30
     geometry: {shape: box, size_m: [0.6, 0.6, 0.4]}
     texture: {skimage: coffee}
 robot:

@@ -1,0 +1,132 @@
+"""BARN benchmark: the thesis' controller and lcfusion's, side by side, on the 300 BARN worlds.
+
+Usage::
+
+    python bench/barn.py [--worlds 0-299] [--json] [--out out/barn] [--plots 0,1,299]
+                         [--workers 2] [--max-speed 1.0]
+
+Each world runs in lcfusion's 2D kinematic simulator (Jackal-sized disc of radius 0.33 m,
+270° laser with 0.5° beams and 10 m range; see ``lcfusion.adapters.sim.barn``), once per
+controller, from the BARN start to within 1 m of the BARN goal, with BARN's 100 s timeout;
+the first contact ends a run as a collision. Prints a table, writes trajectory plots of a few
+worlds to ``--out``, and with ``--json`` prints
+``{"thesis": {"success", "collisions", "timeouts", "metric"}, "lcfusion": {...}, "worlds": N}``
+as its last line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from lcfusion.adapters.render_nav import plot_paths
+from lcfusion.adapters.sim.barn import (
+    BARN_GOAL,
+    BARN_ROBOT_RADIUS_M,
+    BARN_START,
+    BarnEpisode,
+    BarnWorlds,
+    barn_controllers,
+    run_barn_episode,
+)
+
+DATA_DIR = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "barn"
+CONTROLLERS = ("thesis", "lcfusion")
+
+
+def parse_worlds(text: str) -> list[int]:
+    """``"0-299"``, ``"3"`` or ``"0-9,20,30-31"`` → sorted world indices."""
+    indices: set[int] = set()
+    for part in text.split(","):
+        if "-" in part:
+            low, high = part.split("-", 1)
+            indices.update(range(int(low), int(high) + 1))
+        elif part.strip():
+            indices.add(int(part))
+    return sorted(indices)
+
+
+def _run_world(task: tuple[Path, int, float, bool]) -> dict[str, BarnEpisode]:
+    data_dir, index, max_speed, record = task
+    worlds = BarnWorlds(data_dir)
+    configs = barn_controllers(max_speed)
+    return {name: run_barn_episode(worlds, index, configs[name], record) for name in CONTROLLERS}
+
+
+def summarise(episodes: list[BarnEpisode]) -> dict[str, Any]:
+    """Success rate, collision and timeout counts, and the mean BARN metric."""
+    n = max(len(episodes), 1)
+    return {
+        "success": round(sum(e.status == "success" for e in episodes) / n, 4),
+        "collisions": sum(e.status == "collision" for e in episodes),
+        "timeouts": sum(e.status == "timeout" for e in episodes),
+        "metric": round(sum(e.metric for e in episodes) / n, 4),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; returns the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("--worlds", default="0-299", help="world indices, e.g. 0-299 or 0,5,9")
+    parser.add_argument("--json", action="store_true", help="print the JSON summary last")
+    parser.add_argument("--out", type=Path, default=Path("out/barn"), help="plot folder")
+    parser.add_argument("--plots", default="0,1,299", help="worlds whose paths are plotted")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes")
+    parser.add_argument("--max-speed", type=float, default=1.0, help="speed cap, m/s")
+    parser.add_argument("--data", type=Path, default=DATA_DIR, help="BARN data folder")
+    args = parser.parse_args(argv)
+
+    worlds = parse_worlds(args.worlds)
+    plotted = set(parse_worlds(args.plots)) & set(worlds)
+    BarnWorlds(args.data)  # fail early, in this process, when the data is missing
+    tasks = [(args.data, i, args.max_speed, i in plotted) for i in worlds]
+    start = time.perf_counter()
+    if args.workers > 1 and len(tasks) > 1:
+        with get_context("spawn").Pool(args.workers) as pool:
+            results = pool.map(_run_world, tasks, chunksize=4)
+    else:
+        results = [_run_world(task) for task in tasks]
+    wall = time.perf_counter() - start
+
+    summary: dict[str, Any] = {name: summarise([r[name] for r in results]) for name in CONTROLLERS}
+    summary["worlds"] = len(worlds)
+    print(f"BARN: {len(worlds)} worlds, {args.workers} workers, {wall:.1f} s wall")
+    print(f"{'controller':<10} {'success':>8} {'collisions':>10} {'timeouts':>9} {'metric':>7}")
+    for name in CONTROLLERS:
+        s = summary[name]
+        print(
+            f"{name:<10} {s['success']:>8.3f} {s['collisions']:>10d} {s['timeouts']:>9d} "
+            f"{s['metric']:>7.4f}"
+        )
+    data = BarnWorlds(args.data)
+    for result in results:
+        index = result[CONTROLLERS[0]].world
+        if index not in plotted:
+            continue
+        path = plot_paths(
+            args.out / f"barn_world_{index:03d}.png",
+            data.world(index),
+            {
+                f"{name} ({result[name].status}, {result[name].time_s:.1f} s)": result[
+                    name
+                ].trajectory
+                for name in CONTROLLERS
+            },
+            BARN_START,
+            BARN_GOAL,
+            title=f"BARN world {index}",
+            robot_radius_m=BARN_ROBOT_RADIUS_M,
+        )
+        print(f"wrote {path}")
+    if args.json:
+        print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

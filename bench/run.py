@@ -1,0 +1,461 @@
+"""lcfusion against the reference thesis' pipeline: localisation, end to end, all objects.
+
+    .venv/bin/python bench/run.py [--json] [--quick] [--output bench/results.json]
+
+Both pipelines run in this one process, interleaved frame by frame, so their ratio holds on a
+noisy machine. Inputs: a 361-beam SICK LMS200 scan (180°, 0.5°) of five cylinders in a hall,
+640×480 and 1920×1080 images, and every real scan of ``../shared/data`` (CARMEN logs and ROS
+bags, localisation only: they have no images).
+
+* **baseline** — the thesis (``thesis_baseline.py``): scikit-learn DBSCAN on (Y_cam, r), a
+  per-cluster summary with ``cv2.projectPoints``, the closest cluster, three crops stretched
+  to 256×256, torchvision ResNet18 (random weights) in torch eager, one crop per forward pass,
+  cumulative voting.
+* **lcfusion** — the library's defaults: ``build_pipeline(camera, extrinsic)`` (fast exact
+  DBSCAN, vectorised cluster summaries, EfficientNet-Lite0 through ONNX Runtime when
+  installed, one batched forward pass per frame).
+
+"Localisation" is scan → clusters → boxes of the closest object (localise, select,
+propose_boxes). Prints a table (median / p90 / p99 per stage) and, with ``--json``, ends with
+one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz": …,
+"clusters_identical": …}`` (medians of this run); the full figures go to ``--output``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from thesis_baseline import (
+    STAGES,
+    ThesisResNet18,
+    baseline_detect,
+    baseline_localise,
+    closest_in_view,
+)
+
+from lcfusion.adapters.classifiers import imagenet_labels
+from lcfusion.app.bootstrap import build_pipeline
+from lcfusion.app.config import DetectorConfig, ModelConfig
+from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig
+from lcfusion.core.clustering import (
+    ClusteringConfig,
+    cluster_features,
+    cluster_labels,
+    localise,
+    select_clusters,
+    summarise_clusters,
+)
+from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
+from lcfusion.core.proposals import ProposalConfig, propose_boxes
+from lcfusion.core.types import (
+    BoxProposal,
+    CameraModel,
+    Cluster,
+    Extrinsic,
+    LaserScan,
+    UInt8Image,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO / ".." / "shared" / "data"
+
+#: The thesis robot's translation-only extrinsic and projection equations.
+EXTRINSIC = Extrinsic.thesis()
+CAMERAS = {
+    "640x480": CameraModel.from_intrinsics(525.0, 525.0, 319.5, 239.5, 640, 480),
+    "1920x1080": CameraModel.from_intrinsics(1575.0, 1575.0, 959.5, 539.5, 1920, 1080),
+}
+#: (x, y, radius) of the five cylinders, metres, laser frame: all inside both cameras' view.
+CYLINDERS = (
+    (1.6, 0.0, 0.15),
+    (2.4, -0.9, 0.2),
+    (3.0, 1.3, 0.25),
+    (4.2, -0.9, 0.2),
+    (5.0, 0.8, 0.3),
+)
+
+
+def lms200_scan(seed: int = 0) -> LaserScan:
+    """A SICK LMS200 scan (361 beams, −90°…+90°, 0.5°, 8 m range mode) in a 9 m wide hall.
+
+    Five cylinders stand in front of the laser; the side walls (y = ±4.5 m) return only
+    beyond ±34°, outside the cameras' view; straight ahead nothing is within 8 m.
+    """
+    bearings = -math.pi / 2 + math.radians(0.5) * np.arange(361)
+    dx, dy = np.cos(bearings), np.sin(bearings)
+    with np.errstate(divide="ignore"):
+        ranges = np.where(np.abs(dy) > 1e-12, 4.5 / np.abs(dy), np.inf)
+    for cx, cy, radius in CYLINDERS:
+        along = dx * cx + dy * cy
+        disc = along * along - (cx * cx + cy * cy - radius * radius)
+        hit = np.where(disc >= 0.0, along - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+        ranges = np.minimum(ranges, np.where(hit > 0.0, hit, np.inf))
+    ranges = ranges + np.random.default_rng(seed).normal(0.0, 0.01, 361)
+    return LaserScan(0.0, "laser", -math.pi / 2, math.radians(0.5), 0.02, 8.0, ranges)
+
+
+def frame_image(camera: CameraModel) -> UInt8Image:
+    """A real photo (``../shared/data/objects``) stretched to the camera's size, else noise."""
+    photo = SHARED_DATA / "objects" / "n03179701_desk.JPEG"
+    bgr = cv2.imread(str(photo)) if photo.is_file() else None
+    if bgr is None:
+        rng = np.random.default_rng(0)
+        return rng.integers(0, 256, (camera.height_px, camera.width_px, 3), dtype=np.uint8)
+    resized = cv2.resize(bgr, (camera.width_px, camera.height_px))
+    return np.ascontiguousarray(resized[:, :, ::-1])
+
+
+def real_scans() -> list[tuple[str, LaserScan]]:
+    """Every scan of the CARMEN logs and ROS bags in ``../shared/data`` (empty without it)."""
+    if not SHARED_DATA.is_dir():
+        return []
+    from lcfusion.adapters.formats.carmen import read_carmen_flaser
+    from lcfusion.adapters.rosbag import BagReader, scan_from_msg
+
+    scans: list[tuple[str, LaserScan]] = []
+    for log in sorted((SHARED_DATA / "carmen").glob("*.log.gz")):
+        scans += [(log.name, record.scan) for record in read_carmen_flaser(log)]
+    for bag in sorted((SHARED_DATA / "bags").rglob("*.bag")):
+        if bag.name == "demo.bag":  # broken index upstream; demo_indexfixed.bag has its scans
+            continue
+        with BagReader(bag) as reader:
+            topics = [t.name for t in reader.topics() if t.msgtype == "sensor_msgs/msg/LaserScan"]
+            scans += [(bag.name, scan_from_msg(m.decode())) for m in reader.messages(topics)]
+    return scans
+
+
+def summary(samples_ms: Sequence[float]) -> dict[str, float]:
+    """Median, p90, p99 and count of a list of milliseconds."""
+    values = np.asarray(samples_ms, dtype=np.float64)
+    return {
+        "median": float(np.median(values)),
+        "p90": float(np.percentile(values, 90)),
+        "p99": float(np.percentile(values, 99)),
+        "n": int(values.size),
+    }
+
+
+def timed(function: Callable[[], object]) -> float:
+    """Milliseconds one call takes."""
+    start = time.perf_counter()
+    function()
+    return (time.perf_counter() - start) * 1e3
+
+
+def same_clusters(a: Sequence[Cluster], b: Sequence[Cluster]) -> bool:
+    """Same clusters in the same order: members exactly, summaries to within rounding."""
+    if len(a) != len(b):
+        return False
+    for x, y in zip(a, b, strict=True):
+        if x.label != y.label or not np.array_equal(x.beam_index, y.beam_index):
+            return False
+        if (x.pixel_span_u is None) != (y.pixel_span_u is None):
+            return False
+        pairs = [(x.nearest_m, y.nearest_m), (x.width_m, y.width_m)]
+        pairs += list(zip(x.centroid_laser_m.tolist(), y.centroid_laser_m.tolist(), strict=True))
+        if x.pixel_span_u is not None and y.pixel_span_u is not None:
+            pairs += list(zip(x.pixel_span_u, y.pixel_span_u, strict=True))
+        if not all(math.isclose(p, q, rel_tol=1e-12, abs_tol=1e-12) for p, q in pairs):
+            return False
+    return True
+
+
+def lcfusion_localisation(
+    scan: LaserScan, camera: CameraModel, config: PipelineConfig
+) -> list[BoxProposal]:
+    """What the pipeline runs before cropping: localise, select, propose boxes."""
+    clusters = localise(scan, EXTRINSIC, camera, config.clustering, z_m=config.scan_z_m)
+    selected = select_clusters(clusters, config.selection)
+    return [b for c in selected for b in propose_boxes(c, camera, EXTRINSIC, config.proposals)]
+
+
+def baseline_localisation(
+    scan: LaserScan, camera: CameraModel, clustering: ClusteringConfig, proposals: ProposalConfig
+) -> list[BoxProposal]:
+    """The thesis' localisation: scikit-learn DBSCAN, per-cluster summary, closest, boxes."""
+    chosen = closest_in_view(baseline_localise(scan, EXTRINSIC, camera, clustering))
+    return propose_boxes(chosen, camera, EXTRINSIC, proposals) if chosen else []
+
+
+def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
+    """Localisation of the LMS200 scan, both pipelines interleaved, plus where the time goes."""
+    scan, camera = lms200_scan(), CAMERAS["640x480"]
+    clustering, proposals = config.clustering, config.proposals
+    reference = ClusteringConfig(**{**clustering.model_dump(), "backend": "sklearn"})
+    base = baseline_localisation(scan, camera, clustering, proposals)
+    ours = lcfusion_localisation(scan, camera, config)
+    points = scan_to_points(scan)
+    points_camera = laser_to_camera(points.xyz_m, EXTRINSIC)
+    features = cluster_features(points, points_camera, "thesis", EXTRINSIC.convention)
+    labels = cluster_labels(features, clustering)
+    clusters = localise(scan, EXTRINSIC, camera, clustering)
+    closest = select_clusters(clusters, "closest")
+    stages: dict[str, Callable[[], object]] = {
+        "baseline: localisation": lambda: baseline_localisation(
+            scan, camera, clustering, proposals
+        ),
+        "lcfusion: localisation": lambda: lcfusion_localisation(scan, camera, config),
+        "baseline: DBSCAN (scikit-learn)": lambda: cluster_labels(features, reference),
+        f"lcfusion: DBSCAN ({clustering.backend})": lambda: cluster_labels(features, clustering),
+        "lcfusion: DBSCAN (breakpoint, not DBSCAN)": lambda: cluster_labels(
+            features, ClusteringConfig(**{**clustering.model_dump(), "backend": "breakpoint"})
+        ),
+        "lcfusion: scan → points → features": lambda: cluster_features(
+            scan_to_points(scan),
+            laser_to_camera(scan_to_points(scan).xyz_m, EXTRINSIC),
+            "thesis",
+            EXTRINSIC.convention,
+        ),
+        "lcfusion: projection of all points": lambda: project_points(
+            points_camera, camera, EXTRINSIC.convention
+        ),
+        "lcfusion: summarise clusters (incl. projection)": lambda: summarise_clusters(
+            points, points_camera, labels, camera, EXTRINSIC.convention
+        ),
+        "lcfusion: propose boxes (closest)": lambda: propose_boxes(
+            closest[0], camera, EXTRINSIC, proposals
+        ),
+    }
+    samples: dict[str, list[float]] = {name: [] for name in stages}
+    for function in stages.values():  # warm-up
+        function()
+    for index in range(repeats):
+        for name, function in stages.items():
+            if name.startswith("baseline") and index % 4:
+                continue  # the slow stages need fewer samples
+            samples[name].append(timed(function))
+    return {
+        "valid_points": len(points),
+        "clusters": len(clusters),
+        "clusters_in_view": len(select_clusters(clusters, "all")),
+        "same_boxes": [b.as_xyxy() for b in base] == [b.as_xyxy() for b in ours],
+        "clusters_identical": same_clusters(
+            baseline_localise(scan, EXTRINSIC, camera, clustering), clusters
+        ),
+        "stages_ms": {name: summary(values) for name, values in samples.items()},
+    }
+
+
+def bench_real_scans(config: PipelineConfig, stride: int) -> dict[str, Any]:
+    """Localisation of every ``stride``-th real scan, baseline and lcfusion, same process."""
+    scans = real_scans()[::stride]
+    if not scans:
+        return {"scans": 0}
+    camera = CAMERAS["640x480"]
+    base_ms, ours_ms, identical = [], [], True
+    for _, scan in scans:
+        start = time.perf_counter()
+        base = baseline_localise(scan, EXTRINSIC, camera, config.clustering)
+        middle = time.perf_counter()
+        ours = localise(scan, EXTRINSIC, camera, config.clustering)
+        end = time.perf_counter()
+        base_ms.append((middle - start) * 1e3)
+        ours_ms.append((end - middle) * 1e3)
+        identical = identical and same_clusters(base, ours)
+    sizes = [len(scan_to_points(s)) for _, s in scans]
+    return {
+        "scans": len(scans),
+        "points_median": float(np.median(sizes)),
+        "points_max": int(max(sizes)),
+        "baseline_localise_ms": summary(base_ms),
+        "lcfusion_localise_ms": summary(ours_ms),
+        "clusters_identical": identical,
+    }
+
+
+def bench_end_to_end(
+    frames: int,
+    pipeline: DetectionPipeline,
+    thesis: ThesisResNet18,
+    size: str,
+    budget_s: float,
+) -> dict[str, Any]:
+    """Scan + image → labelled detection of the closest object, per stage, interleaved.
+
+    Stops early (after at least 5 frames) once ``budget_s`` seconds have passed.
+    """
+    camera = CAMERAS[size]
+    image, scan = frame_image(camera), lms200_scan()
+    ours = DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, pipeline.config)
+    config = ours.config
+    for _ in range(2):  # warm-up (first ONNX / torch calls allocate)
+        ours.detect(scan, image)
+        baseline_detect(scan, image, camera, EXTRINSIC, thesis, config.clustering, config.proposals)
+    base_laps: dict[str, list[float]] = {stage: [] for stage in STAGES}
+    our_laps: dict[str, list[float]] = {}
+    detections = 0
+    deadline = time.perf_counter() + budget_s
+    for index in range(frames):
+        if index >= 5 and time.perf_counter() > deadline:
+            frames = index
+            break
+        result = ours.detect(scan, image)
+        detections += len(result.detections)
+        for stage, ms in result.timing_ms.items():
+            our_laps.setdefault(stage, []).append(ms)
+        base = baseline_detect(
+            scan, image, camera, EXTRINSIC, thesis, config.clustering, config.proposals
+        )
+        for stage, ms in base.timing_ms.items():
+            base_laps[stage].append(ms)
+    overhead = [t - c for t, c in zip(our_laps["total"], our_laps["classify"], strict=True)]
+    return {
+        "frames": frames,
+        "detections_per_frame": detections / frames,
+        "baseline_ms": {stage: summary(v) for stage, v in base_laps.items()},
+        "lcfusion_ms": {stage: summary(v) for stage, v in our_laps.items()},
+        "lcfusion_overhead_outside_network_ms": summary(overhead),
+    }
+
+
+def bench_all_objects(frames: int, pipeline: DetectionPipeline) -> dict[str, Any]:
+    """All five objects of the LMS200 scene recognised in one frame (640×480)."""
+    camera = CAMERAS["640x480"]
+    config = pipeline.config.model_copy(update={"selection": "all"})
+    ours = DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, config)
+    image, scan = frame_image(camera), lms200_scan()
+    first = ours.detect(scan, image)
+    totals = [ours.detect(scan, image).timing_ms["total"] for _ in range(frames)]
+    return {
+        "frames": frames,
+        "objects_selected": len(first.selected),
+        "detections_per_frame": len(first.detections),
+        "total_ms": summary(totals),
+        "hz": 1e3 / float(np.median(totals)),
+    }
+
+
+def _row(name: str, stats: dict[str, float]) -> str:
+    return f"  {name:<48s} {stats['median']:10.3f} {stats['p90']:10.3f} {stats['p99']:10.3f}"
+
+
+def print_table(results: dict[str, Any]) -> None:
+    """The human-readable table (milliseconds)."""
+    print(f"machine: {results['machine']}")
+    print(f"  {'stage':<48s} {'median':>10s} {'p90':>10s} {'p99':>10s}   (ms)")
+    local = results["localisation"]
+    print(
+        f"LMS200 scan: {local['valid_points']} valid points, {local['clusters']} clusters, "
+        f"{local['clusters_in_view']} in view; identical clusters: {local['clusters_identical']}"
+    )
+    for name, stats in local["stages_ms"].items():
+        print(_row(name, stats))
+    real = results["real_scans"]
+    if real["scans"]:
+        print(
+            f"real scans: {real['scans']} (median {real['points_median']:.0f} points, max "
+            f"{real['points_max']}); identical clusters: {real['clusters_identical']}"
+        )
+        print(_row("baseline: localise", real["baseline_localise_ms"]))
+        print(_row("lcfusion: localise", real["lcfusion_localise_ms"]))
+    for size, e2e in results["end_to_end"].items():
+        print(f"end to end, closest object, {size} ({e2e['frames']} frames):")
+        for stage in STAGES:
+            print(_row(f"baseline: {stage}", e2e["baseline_ms"][stage]))
+        for stage, stats in e2e["lcfusion_ms"].items():
+            print(_row(f"lcfusion: {stage}", stats))
+        print(_row("lcfusion: total − classify", e2e["lcfusion_overhead_outside_network_ms"]))
+    every = results["all_objects"]
+    print(
+        f"all objects: {every['objects_selected']} clusters → {every['hz']:.1f} Hz "
+        f"(median {every['total_ms']['median']:.1f} ms)"
+    )
+    headline = results["headline"]
+    print("headline (medians):")
+    for key, value in headline.items():
+        print(f"  {key}: {value}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark; see the module docstring."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="end with one JSON summary line")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (smoke test)")
+    parser.add_argument("--threads", type=int, default=2, help="inference threads (default 2)")
+    parser.add_argument("--output", type=Path, default=REPO / "bench" / "results.json")
+    args = parser.parse_args(argv)
+
+    started = time.perf_counter()
+    pipeline = build_pipeline(
+        CAMERAS["640x480"],
+        EXTRINSIC,
+        DetectorConfig(model=ModelConfig(threads=args.threads)),
+    )
+    thesis = ThesisResNet18(imagenet_labels(), threads=args.threads)
+    config = pipeline.config
+    frames = 10 if args.quick else 40
+    results: dict[str, Any] = {
+        "command": "python bench/run.py" + (" --quick" if args.quick else ""),
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"Python {platform.python_version()}",
+        "threads": args.threads,
+        "lcfusion_classifier": f"{pipeline.classifier.name} "
+        f"({getattr(pipeline.classifier, 'backend', '?')})",
+        "baseline_classifier": "resnet18 (torch eager, random weights, 256x256, 1 crop/pass)",
+        "clustering": config.clustering.model_dump(),
+        "localisation": bench_localisation(200 if args.quick else 2000, config),
+        "real_scans": bench_real_scans(config, stride=50 if args.quick else 1),
+        "end_to_end": {
+            size: bench_end_to_end(
+                frames if size == "640x480" else frames // 2,
+                pipeline,
+                thesis,
+                size,
+                budget_s=15.0 if args.quick else 75.0,
+            )
+            for size in CAMERAS
+        },
+        "all_objects": bench_all_objects(frames, pipeline),
+    }
+    local = results["localisation"]["stages_ms"]
+    e2e = results["end_to_end"]["640x480"]
+    real = results["real_scans"]
+    identical = bool(results["localisation"]["clusters_identical"]) and bool(
+        real.get("clusters_identical", True)
+    )
+    headline = {
+        "localisation_ms": {
+            "baseline": local["baseline: localisation"]["median"],
+            "lcfusion": local["lcfusion: localisation"]["median"],
+        },
+        "end_to_end_hz": {
+            "baseline": 1e3 / e2e["baseline_ms"]["total"]["median"],
+            "lcfusion": 1e3 / e2e["lcfusion_ms"]["total"]["median"],
+        },
+        "all_objects_hz": results["all_objects"]["hz"],
+        "clusters_identical": identical,
+    }
+    results["headline"] = headline
+    results["ratios"] = {
+        "localisation_speedup": headline["localisation_ms"]["baseline"]
+        / headline["localisation_ms"]["lcfusion"],
+        "dbscan_speedup": local["baseline: DBSCAN (scikit-learn)"]["median"]
+        / local[f"lcfusion: DBSCAN ({config.clustering.backend})"]["median"],
+        "end_to_end_speedup": headline["end_to_end_hz"]["lcfusion"]
+        / headline["end_to_end_hz"]["baseline"],
+        "overhead_outside_network_frac": e2e["lcfusion_overhead_outside_network_ms"]["median"]
+        / e2e["lcfusion_ms"]["classify"]["median"],
+    }
+    results["wall_s"] = time.perf_counter() - started
+    print_table(results)
+    print("ratios:", json.dumps({k: round(v, 3) for k, v in results["ratios"].items()}))
+    print(f"wall time: {results['wall_s']:.1f} s")
+    args.output.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    if args.json:
+        print(json.dumps(headline))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""The BARN benchmark's 300 static worlds in the 2D kinematic simulator.
+
+Data: ``barn_cylinders_xy.npz`` (the cylinder centres of every world, radius 0.075 m) and
+``path_files/path_{i}.npy`` (reference paths) from the BARN challenge, described in
+``shared/data/barn/SOURCE.md``. Frames and scoring follow the upstream ``run.py``:
+
+* start (−2.25, 3) facing +y (yaw 1.57 rad), goal (−2.25, 13) — 10 m ahead;
+* path cell (row, col) → x = 0.15·row − 4.575, y = 0.15·col + 5.075; the path length runs
+  from the start through the cells to the goal;
+* success = within 1 m of the goal within 100 s without a collision;
+* metric = success · t_opt / clip(t, 2·t_opt, 8·t_opt) with t_opt = path length / 2 m/s.
+
+The robot is a Jackal-sized disc (radius 0.33 m: half the diagonal of its 0.508 × 0.430 m
+footprint) with a 270° laser (0.5° beams, 10 m), as the Jackal's Hokuyo UTM-30LX.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim, LaserSpec, World2D
+from lcfusion.core.navigation import (
+    ControllerConfig,
+    DiffDriveLimits,
+    NavigationController,
+    TrajectorySample,
+)
+from lcfusion.core.types import Pose2D
+from lcfusion.errors import FormatError
+
+__all__ = [
+    "BARN_GOAL",
+    "BARN_LASER",
+    "BARN_LIMITS",
+    "BARN_ROBOT_RADIUS_M",
+    "BARN_START",
+    "BarnEpisode",
+    "BarnWorlds",
+    "barn_controllers",
+    "barn_metric",
+    "run_barn_episode",
+]
+
+BARN_START = Pose2D(-2.25, 3.0, 1.57)
+BARN_GOAL = Pose2D(-2.25, 13.0, 1.57)
+BARN_CYLINDER_RADIUS_M = 0.075
+BARN_ROBOT_RADIUS_M = 0.33
+BARN_SUCCESS_RADIUS_M = 1.0
+BARN_TIMEOUT_S = 100.0
+BARN_LASER = LaserSpec(fov_deg=270.0, resolution_deg=0.5, range_min_m=0.05, range_max_m=10.0)
+#: Jackal-like base: 0.37 m track, 2 m/s, 4 rad/s (its ``jackal_control`` limits), with
+#: gentler accelerations (2 m/s², 6 rad/s²) than the firmware's.
+BARN_LIMITS = DiffDriveLimits(
+    wheel_separation_m=0.37,
+    max_wheel_speed_mps=2.0,
+    max_linear_mps=2.0,
+    max_angular_radps=4.0,
+    max_linear_accel_mps2=2.0,
+    max_angular_accel_radps2=6.0,
+)
+
+
+class BarnWorlds:
+    """The BARN worlds stored in a data folder (``…/shared/data/barn``)."""
+
+    def __init__(self, data_dir: Path) -> None:
+        cylinders = data_dir / "barn_cylinders_xy.npz"
+        if not cylinders.is_file():
+            raise FormatError(f"BARN cylinder file not found: {cylinders}")
+        with np.load(cylinders) as archive:
+            self._cylinders = {key: np.asarray(archive[key]) for key in archive.files}
+        self.data_dir = data_dir
+
+    def __len__(self) -> int:
+        return len(self._cylinders)
+
+    def world(self, index: int) -> World2D:
+        """World ``index`` as circles of radius 0.075 m."""
+        key = f"world_{index}"
+        if key not in self._cylinders:
+            raise FormatError(f"no {key} in {self.data_dir}; it holds {len(self)} worlds")
+        xy = self._cylinders[key]
+        circles = np.column_stack([xy, np.full(len(xy), BARN_CYLINDER_RADIUS_M)])
+        return World2D(circles)
+
+    def path_length_m(self, index: int) -> float:
+        """Length of the reference path, start and goal included, metres (upstream run.py)."""
+        path_file = self.data_dir / "path_files" / f"path_{index}.npy"
+        if not path_file.is_file():
+            raise FormatError(f"BARN path file not found: {path_file}")
+        cells = np.load(path_file).astype(np.float64)
+        xy = np.column_stack([0.15 * cells[:, 0] - 4.575, 0.15 * cells[:, 1] + 5.075])
+        xy = np.vstack([[BARN_START.x_m, BARN_START.y_m], xy, [BARN_GOAL.x_m, BARN_GOAL.y_m]])
+        return float(np.hypot(*np.diff(xy, axis=0).T).sum())
+
+
+def barn_metric(success: bool, actual_time_s: float, path_length_m: float) -> float:
+    """BARN's score: success · t_opt / clip(t, 2·t_opt, 8·t_opt), t_opt = length / 2 m/s."""
+    optimal = path_length_m / 2.0
+    return float(success) * optimal / float(np.clip(actual_time_s, 2.0 * optimal, 8.0 * optimal))
+
+
+@dataclass
+class BarnEpisode:
+    """One run of one controller in one world.
+
+    Attributes:
+        world: world index.
+        status: ``"success"``, ``"collision"`` or ``"timeout"``.
+        time_s: simulated time until the end, seconds.
+        path_length_m: reference path length, metres.
+        metric: the BARN score.
+        stalls: stalls found by the progress checker.
+        trajectory: samples, when recorded.
+    """
+
+    world: int
+    status: str
+    time_s: float
+    path_length_m: float
+    metric: float
+    stalls: int = 0
+    trajectory: list[TrajectorySample] = field(default_factory=list)
+
+
+def run_barn_episode(
+    worlds: BarnWorlds,
+    index: int,
+    config: ControllerConfig,
+    record: bool = False,
+    timeout_s: float = BARN_TIMEOUT_S,
+) -> BarnEpisode:
+    """Drive ``config``'s controller from the BARN start towards the goal in world ``index``.
+
+    Stops at the first collision (as in BARN), within 1 m of the goal, or at the timeout.
+    """
+    sim = Kinematic2DSim(
+        worlds.world(index),
+        start=BARN_START,
+        robot_radius_m=BARN_ROBOT_RADIUS_M,
+        laser=BARN_LASER,
+        limits=BARN_LIMITS,
+        substep_s=0.025,
+    )
+    controller = NavigationController(config)
+    controller.set_goal(BARN_GOAL)
+    period = config.control_period_s
+    status = "timeout"
+    samples: list[TrajectorySample] = []
+    while sim.now() < timeout_s - 1e-9:
+        pose = sim.pose
+        if math.hypot(pose.x_m - BARN_GOAL.x_m, pose.y_m - BARN_GOAL.y_m) < BARN_SUCCESS_RADIUS_M:
+            status = "success"
+            break
+        out = controller.step(sim.now(), sim.scan(), pose)
+        sim.send(out.twist)
+        if record:
+            samples.append(
+                TrajectorySample(
+                    sim.now(), pose.x_m, pose.y_m, pose.theta_rad,
+                    out.twist.linear_mps, out.twist.angular_radps, out.mode.value,
+                )
+            )
+        sim.sleep(period)
+        if sim.collisions:
+            status = "collision"
+            break
+    length = worlds.path_length_m(index)
+    return BarnEpisode(
+        world=index,
+        status=status,
+        time_s=sim.now(),
+        path_length_m=length,
+        metric=barn_metric(status == "success", sim.now(), length),
+        stalls=controller.stalls,
+        trajectory=samples,
+    )
+
+
+def barn_controllers(max_speed_mps: float = 1.0) -> dict[str, ControllerConfig]:
+    """The two controllers compared on BARN, sized for the Jackal disc and its limits.
+
+    Both get the same speed caps (``max_speed_mps`` in the field and the P-controller), the
+    same robot radius and limits, and no final yaw rotation (BARN scores position only);
+    everything else is their own: ``thesis`` is :meth:`ControllerConfig.thesis`,
+    ``lcfusion`` the default :class:`ControllerConfig`.
+    """
+    configs: dict[str, ControllerConfig] = {}
+    for name, base in (
+        ("thesis", ControllerConfig.thesis(limits=BARN_LIMITS, robot_radius_m=BARN_ROBOT_RADIUS_M)),
+        ("lcfusion", ControllerConfig(limits=BARN_LIMITS)),
+    ):
+        configs[name] = base.model_copy(
+            update={
+                "potential": base.potential.model_copy(
+                    update={"robot_radius_m": BARN_ROBOT_RADIUS_M, "max_linear_mps": max_speed_mps}
+                ),
+                "p_control": base.p_control.model_copy(update={"max_linear_mps": max_speed_mps}),
+                "goal": base.goal.model_copy(
+                    update={"xy_tolerance_m": BARN_SUCCESS_RADIUS_M, "rotate_to_yaw": False}
+                ),
+            }
+        )
+    return configs

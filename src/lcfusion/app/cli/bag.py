@@ -1,0 +1,155 @@
+"""``lcfusion bag-info`` and ``lcfusion detect-bag``: ROS 1 bags in, detections out."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from lcfusion.errors import ConfigError
+
+__all__ = ["bag_info_command", "detect_bag_command", "register"]
+
+
+def register(subparsers: Any) -> None:
+    """Add ``bag-info`` and ``detect-bag`` to the ``lcfusion`` parser."""
+    info = subparsers.add_parser(
+        "bag-info",
+        help="topics, types, counts, rates and time span of a ROS 1 bag",
+        description="Describe a ROS 1 bag and say which topics lcfusion would use.",
+    )
+    info.add_argument("bag", type=Path, help="the .bag file")
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    info.set_defaults(handler=bag_info_command)
+
+    detect = subparsers.add_parser(
+        "detect-bag",
+        help="run the detector over a ROS 1 bag (streaming)",
+        description=(
+            "Pair scans with images by stamp, run the detector on each pair (or cluster every "
+            "scan with --no-camera / a bag without images) and write detections.jsonl, "
+            "annotated frames and summary.json to --out."
+        ),
+    )
+    detect.add_argument("bag", type=Path, help="the .bag file")
+    detect.add_argument("--out", type=Path, default=Path("out/detect-bag"), help="output folder")
+    detect.add_argument("--every", type=int, default=1, help="process every N-th pair/scan")
+    detect.add_argument("--start", type=float, help="seconds after the bag's start to begin")
+    detect.add_argument("--end", type=float, help="seconds after the bag's start to stop")
+    detect.add_argument("--all", action="store_true", help="recognise every cluster in view")
+    detect.add_argument(
+        "--model", default="efficientnet_lite0", help="efficientnet_lite0, resnet18 or a .onnx"
+    )
+    detect.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
+    detect.add_argument("--no-camera", action="store_true", help="localisation only")
+    detect.add_argument("--scan-topic", help="LaserScan topic (default: auto-detected)")
+    detect.add_argument("--image-topic", help="Image/CompressedImage topic (default: auto)")
+    detect.add_argument("--camera-info-topic", help="CameraInfo topic (default: auto)")
+    detect.add_argument(
+        "--extrinsic", type=Path, help="laser→camera extrinsic YAML (default: the bag's TF)"
+    )
+    detect.add_argument(
+        "--camera", type=Path, help="camera_info YAML (default: the bag's CameraInfo)"
+    )
+    detect.add_argument("--slop", type=float, default=0.05, help="pairing tolerance, seconds")
+    detect.add_argument(
+        "--offset", type=float, default=0.0, help="seconds added to image stamps before pairing"
+    )
+    detect.add_argument("--no-frames", action="store_true", help="do not write PNG frames")
+    detect.add_argument(
+        "--video", type=float, metavar="FPS", help="also write the frames as an MP4 at FPS"
+    )
+    detect.add_argument("--resume", action="store_true", help="continue a run in --out")
+    detect.add_argument("--quiet", action="store_true", help="no progress bar")
+    detect.set_defaults(handler=detect_bag_command)
+
+
+def bag_info_command(args: argparse.Namespace) -> int:
+    """Print what the bag holds (a table, or JSON with ``--json``)."""
+    from lcfusion.adapters.rosbag import BagReader, bag_info
+
+    with BagReader(args.bag) as reader:
+        info = bag_info(reader)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"bag:       {info['path']}  ({info['reader']})")
+    print(
+        f"span:      {info['start']:.3f} .. {info['end']:.3f} s  "
+        f"({info['duration_s']:.3f} s, {info['message_count']} messages)"
+    )
+    topics: list[dict[str, Any]] = info["topics"]  # type: ignore[assignment]
+    width = max([len(t["name"]) for t in topics] + [5])
+    print(f"{'topic':<{width}}  {'type':<32} {'count':>7} {'rate_hz':>9}")
+    for topic in topics:
+        rate = "-" if topic["rate_hz"] is None else f"{topic['rate_hz']:.2f}"
+        print(f"{topic['name']:<{width}}  {topic['type']:<32} {topic['count']:>7} {rate:>9}")
+    selected: dict[str, str | None] = info["selected"]  # type: ignore[assignment]
+    print("lcfusion would use: " + ", ".join(f"{k}={v or '-'}" for k, v in selected.items()))
+    return 0
+
+
+def detect_bag_command(args: argparse.Namespace) -> int:
+    """Run :func:`lcfusion.app.bag_run.run_bag`; exit 0 when the whole bag was read."""
+    from lcfusion.app.bag_run import (
+        DEFAULT_SYNC,
+        BagRunOptions,
+        pipeline_detector_factory,
+        run_bag,
+    )
+    from lcfusion.app.config import DetectorConfig, ModelConfig
+    from lcfusion.app.pipeline import PipelineConfig
+    from lcfusion.core.clustering import SelectionMode
+    from lcfusion.core.sync import SyncConfig
+
+    extrinsic = None
+    if args.extrinsic is not None:
+        from lcfusion.adapters.formats.extrinsic import load_extrinsic
+
+        extrinsic = load_extrinsic(args.extrinsic)
+    camera = None
+    if args.camera is not None:
+        from lcfusion.adapters.formats.camera_info import load_camera_info
+
+        camera = load_camera_info(args.camera)
+    options = BagRunOptions(
+        out_dir=args.out,
+        every=args.every,
+        start_s=args.start,
+        end_s=args.end,
+        no_camera=args.no_camera,
+        scan_topic=args.scan_topic,
+        image_topic=args.image_topic,
+        camera_info_topic=args.camera_info_topic,
+        extrinsic=extrinsic,
+        camera=camera,
+        resume=args.resume,
+        write_frames=not args.no_frames,
+        video_fps=args.video,
+        sync=SyncConfig(
+            slop_s=args.slop, offset_s=args.offset, max_delay_s=DEFAULT_SYNC.max_delay_s
+        ),
+    )
+    factory = None
+    if not args.no_camera:
+        factory = pipeline_detector_factory(
+            DetectorConfig(
+                model=ModelConfig(name=args.model, device=args.device),
+                pipeline=PipelineConfig(
+                    selection=SelectionMode.ALL if args.all else SelectionMode.CLOSEST
+                ),
+            )
+        )
+    summary = run_bag(args.bag, options, factory, progress=not args.quiet)
+    labels = summary.label_counts
+    print(
+        f"{summary.status}: {summary.frames_processed} frames ({summary.mode}), "
+        f"{summary.clusters_total} clusters, detections {labels or '{}'}, "
+        f"warnings {summary.warnings or '{}'} -> {summary.out_dir}",
+        file=sys.stdout,
+    )
+    if summary.status not in ("complete", "truncated"):
+        raise ConfigError(f"run ended with status {summary.status}")
+    return 0 if summary.status == "complete" else 1

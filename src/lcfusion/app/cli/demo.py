@@ -1,0 +1,168 @@
+"""``lcfusion demo`` and ``lcfusion record-sim``: the simulated mission, headless.
+
+``demo`` runs a scenario's mission in the MuJoCo simulator with the real classifier and writes
+a report folder (see :mod:`lcfusion.app.demo`); its exit code is 0 when every check of the
+report passed, 1 otherwise. ``record-sim`` runs the same mission and records its sensors as a
+ROS 1 bag. ``--list`` prints the bundled scenarios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from lcfusion.core.types import UInt8Image
+
+__all__ = ["demo_command", "record_sim_command", "register"]
+
+
+def _add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default="thesis_lab",
+        help="bundled scenario name (thesis_lab, corridor, cluttered_room) or a YAML file",
+    )
+    parser.add_argument(
+        "--seconds", type=float, help="sim-time limit, replacing the scenario's time_limit_s"
+    )
+    parser.add_argument(
+        "--model", default="efficientnet_lite0", help="classifier name or .onnx file"
+    )
+    parser.add_argument("--threads", type=int, default=1, help="classifier threads (1)")
+    parser.add_argument(
+        "--serial",
+        action="store_true",
+        help="run the detector in the control loop instead of on a worker thread",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``demo`` and ``record-sim`` commands."""
+    demo = subparsers.add_parser(
+        "demo",
+        help="run the simulated navigate-and-detect mission and write a report",
+        description=(
+            "Drive the simulated Pioneer through a scenario with the laser-camera detector "
+            "and the potential-field controller, stop at objects of interest, and write "
+            "report.json, report.md, plots, stop images and a camera video into --out."
+        ),
+    )
+    _add_common(demo)
+    demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    demo.add_argument(
+        "--headless",
+        action="store_true",
+        help="no live window (the default where no display or GUI backend exists)",
+    )
+    demo.add_argument("--no-video", action="store_true", help="do not write camera.mp4")
+    demo.add_argument("--list", action="store_true", help="list the bundled scenarios and exit")
+    demo.set_defaults(handler=demo_command)
+
+    record = subparsers.add_parser(
+        "record-sim",
+        help="record a simulated mission's sensors as a ROS 1 bag",
+        description=(
+            "Run a scenario's mission like `lcfusion demo` and record /scan, "
+            "/camera/image_raw, /camera/camera_info, /odom, /tf and /tf_static into a bag; "
+            "the detector settings are written beside it as BAG.detector.yaml."
+        ),
+    )
+    _add_common(record)
+    record.add_argument("--out", type=Path, required=True, help="the bag to write (run.bag)")
+    record.add_argument("--report", type=Path, help="also write the demo report here")
+    record.set_defaults(handler=record_sim_command)
+
+
+def _live_view(headless: bool) -> Callable[[UInt8Image], None] | None:
+    """A matplotlib window showing the annotated camera, or ``None`` when headless."""
+    if headless:
+        return None
+    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    import matplotlib
+
+    backend = matplotlib.get_backend().lower()
+    if not has_display or backend in ("agg", "pdf", "svg", "ps", "cairo", "template"):
+        print("no display or GUI backend: running headless", file=sys.stderr)
+        return None
+    import matplotlib.pyplot as plt
+
+    plt.ion()
+    figure, axes = plt.subplots(num="lcfusion demo")
+    axes.set_axis_off()
+    shown: list[Any] = []
+
+    def show(image: UInt8Image) -> None:
+        if shown:
+            shown[0].set_data(image)
+        else:
+            shown.append(axes.imshow(image))
+        figure.canvas.draw_idle()
+        plt.pause(0.001)
+
+    return show
+
+
+def _print_summary(report: dict[str, object], passed: bool, where: str) -> None:
+    stops = report["stops"]
+    assert isinstance(stops, list)
+    labels = ", ".join(f"{s['label']} ({s['t_end'] - s['t_start']:.1f} s)" for s in stops)
+    print(
+        f"goal reached: {report['goal_reached']}   stops: {labels or 'none'}   "
+        f"collisions: {report['collisions']}   sim {report['sim_seconds']:.1f} s in "
+        f"{report['wall_seconds']:.1f} s wall"
+    )
+    print(f"{'PASS' if passed else 'FAIL'}: {where}")
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    """Run ``lcfusion demo``."""
+    from lcfusion.adapters.sim.scenario import list_scenarios
+
+    if args.list:
+        for name in list_scenarios():
+            print(name)
+        return 0
+    from lcfusion.app.demo import DemoOptions, run_demo
+
+    options = DemoOptions(
+        scenario=args.scenario,
+        out_dir=args.out,
+        seconds=args.seconds,
+        model=args.model,
+        threads=args.threads,
+        video=not args.no_video,
+        progress=not args.quiet,
+        parallel=not args.serial,
+    )
+    result = run_demo(options, on_frame=_live_view(args.headless))
+    _print_summary(result.report, result.passed, f"report in {args.out / 'report.md'}")
+    return 0 if result.passed else 1
+
+
+def record_sim_command(args: argparse.Namespace) -> int:
+    """Run ``lcfusion record-sim``."""
+    from lcfusion.app.demo import DemoOptions, run_demo
+    from lcfusion.errors import BagError
+
+    if args.out.exists():
+        msg = f"{args.out} exists; record-sim does not overwrite bags"
+        raise BagError(msg)
+    options = DemoOptions(
+        scenario=args.scenario,
+        out_dir=args.report,
+        seconds=args.seconds,
+        model=args.model,
+        threads=args.threads,
+        bag_path=args.out,
+        progress=not args.quiet,
+        parallel=not args.serial,
+    )
+    result = run_demo(options)
+    _print_summary(result.report, result.passed, f"bag {args.out}")
+    return 0

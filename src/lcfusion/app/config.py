@@ -1,0 +1,128 @@
+"""Settings files: pydantic models loaded from YAML, with errors that name the field.
+
+A detector settings file (every key optional; shown with its defaults)::
+
+    model:
+      name: efficientnet_lite0     # or resnet18, or a path to an .onnx classifier
+      device: auto                 # auto | cpu | cuda
+      backend: auto                # auto (ONNX Runtime when installed) | torch | onnx
+      threads: null                # inference threads (null: the backend's default)
+      weights: null                # a state-dict file replacing the built-in weights
+    pipeline:
+      selection: closest           # closest | all
+      voting: cumulative           # cumulative | simple
+      top_k: 5
+      interest_labels: []          # e.g. [espresso, coffee mug]; empty keeps every label
+      min_score: 0.0
+      scan_z_m: 0.0
+      clustering: {eps_m: 0.1, min_samples: 3, features: thesis}
+      proposals: {heights: [1.0, 1.5, 2.0], height_unit: width, anchor: floor,
+                  laser_height_m: 0.3}
+
+:func:`load_config` reads any such model; other application settings (bag runs, missions)
+reuse it with their own pydantic schema.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Literal, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from lcfusion.app.pipeline import PipelineConfig
+from lcfusion.errors import ConfigError
+
+__all__ = [
+    "DetectorConfig",
+    "ModelConfig",
+    "describe_validation_error",
+    "load_config",
+    "load_detector_config",
+    "parse_config",
+]
+
+SchemaT = TypeVar("SchemaT", bound=BaseModel)
+
+
+class ModelConfig(BaseModel):
+    """Which classifier to build and where it runs (see ``load_classifier``).
+
+    Attributes:
+        name: ``"efficientnet_lite0"``, ``"resnet18"`` or a path to an ``.onnx`` file.
+        device: ``"auto"``, ``"cpu"`` or ``"cuda"``.
+        backend: ``"auto"``, ``"torch"`` or ``"onnx"``.
+        threads: inference threads, or ``None`` for the backend's default.
+        weights: a state-dict file replacing a built-in model's weights, or ``None``.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str = "efficientnet_lite0"
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    backend: Literal["auto", "torch", "onnx"] = "auto"
+    threads: int | None = Field(default=None, ge=1)
+    weights: Path | None = None
+
+
+class DetectorConfig(BaseModel):
+    """A detector: the classifier and the pipeline settings."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    model: ModelConfig = ModelConfig()
+    pipeline: PipelineConfig = PipelineConfig()
+
+
+def describe_validation_error(err: ValidationError) -> str:
+    """``field 'a.b': message (got value)`` for every problem pydantic found, joined by ``;``."""
+    parts = []
+    for item in err.errors():
+        where = ".".join(str(part) for part in item["loc"]) or "<root>"
+        got = f" (got {item['input']!r})" if "input" in item and item["type"] != "missing" else ""
+        parts.append(f"field '{where}': {item['msg']}{got}")
+    return "; ".join(parts)
+
+
+def parse_config(data: Mapping[str, object], schema: type[SchemaT], source: str) -> SchemaT:
+    """Validate a mapping against ``schema``; ``source`` names it in the error message.
+
+    Raises:
+        ConfigError: naming ``source`` and every offending field with its value.
+    """
+    try:
+        return schema.model_validate(dict(data))
+    except ValidationError as err:
+        raise ConfigError(f"{source}: {describe_validation_error(err)}") from err
+
+
+def load_config(path: str | Path, schema: type[SchemaT]) -> SchemaT:
+    """Load a YAML settings file into ``schema`` (an empty file gives the defaults).
+
+    Raises:
+        ConfigError: missing or unreadable file, invalid YAML, not a mapping, or an invalid
+            field (the message names the file and the field).
+    """
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ConfigError(f"cannot read config file {file}: {err.strerror}") from err
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f"config file {file} is not valid YAML: {err}") from err
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(
+            f"config file {file} must hold a mapping of settings, got {type(raw).__name__}"
+        )
+    return parse_config(raw, schema, f"config file {file}")
+
+
+def load_detector_config(path: str | Path) -> DetectorConfig:
+    """Load a detector settings file (see the module docstring for its keys)."""
+    return load_config(path, DetectorConfig)

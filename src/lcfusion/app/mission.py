@@ -1,0 +1,344 @@
+"""The navigate-and-interact mission: drive to a goal, stop at objects of interest on the way.
+
+The loop runs over the ports only (:class:`~lcfusion.core.ports.SensorSource`,
+:class:`~lcfusion.core.ports.RobotBase`, :class:`~lcfusion.core.ports.Clock`), so the same
+code drives the 2D simulator, the MuJoCo simulator, a bag replay or a real robot. Per step:
+
+1. read a frame; stop the robot and end if the source has ended;
+2. unless dwelling, ask the detector (if any) for detections; an object of interest (label in
+   the configured set, score ≥ min, distance ≤ max, not one already visited) starts a stop:
+   zero velocity, one capture through the callback, ``dwell_s`` of the mission's clock;
+3. otherwise the :class:`~lcfusion.core.navigation.NavigationController` computes the command;
+4. send it, log ``(t, x, y, θ, v, ω, mode)``, sleep one control period.
+
+The mission ends when the goal is reached (position and yaw), the source ends, or the
+timeout passes. It is deterministic for a deterministic source and clock.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from lcfusion.core.navigation import (
+    ControllerConfig,
+    Mode,
+    NavigationController,
+    TrajectorySample,
+)
+from lcfusion.core.navigation.trajectory import TRAJECTORY_COLUMNS
+from lcfusion.core.ports import Clock, RobotBase, SensorSource
+from lcfusion.core.types import Pose2D, SensorFrame, Twist
+
+__all__ = [
+    "CaptureCallback",
+    "DetectionLike",
+    "FrameDetector",
+    "InterestConfig",
+    "MissionConfig",
+    "MissionResult",
+    "StopRecord",
+    "run_mission",
+    "write_trajectory_csv",
+]
+
+#: The mode logged while the mission holds the robot at an object of interest.
+DWELL_MODE = "dwell"
+
+
+class DetectionLike(Protocol):
+    """What the mission needs of a detection (``lcfusion.core.types.Detection`` fits).
+
+    ``bearing_rad`` (laser frame) is read when present, to place the object in the world.
+    """
+
+    @property
+    def label(self) -> str:
+        """Class name."""
+        ...
+
+    @property
+    def score(self) -> float:
+        """Confidence (any scale the configured ``min_score`` uses)."""
+        ...
+
+    @property
+    def distance_m(self) -> float:
+        """Range to the object, metres."""
+        ...
+
+
+class FrameDetector(Protocol):
+    """Any callable ``frame -> detections`` (the detection pipeline, an oracle, a fake)."""
+
+    def __call__(self, frame: SensorFrame, /) -> Sequence[DetectionLike]:
+        """The detections in ``frame``."""
+        ...
+
+
+#: ``capture(frame, detection, stop_index) -> image path or None``: saves the annotated image.
+CaptureCallback = Callable[[SensorFrame, DetectionLike, int], "str | None"]
+
+
+class InterestConfig(BaseModel):
+    """Which detections stop the robot, and for how long.
+
+    Attributes:
+        labels: labels of interest; empty means every label.
+        min_score: smallest accepted detection score.
+        max_distance_m: farthest accepted detection, metres.
+        dwell_s: how long the robot stays stopped, seconds (of the mission's clock).
+        same_object_m: a detection within this distance of an already visited object
+            (world positions estimated from pose, range and bearing) is the same object and
+            does not stop the robot again, metres.
+        rearm_s: without a pose, the same label cannot stop the robot again for this long,
+            seconds.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    labels: tuple[str, ...] = ()
+    min_score: float = 0.5
+    max_distance_m: float = Field(default=1.5, gt=0.0)
+    dwell_s: float = Field(default=10.0, ge=0.0)
+    same_object_m: float = Field(default=1.0, ge=0.0)
+    rearm_s: float = Field(default=30.0, ge=0.0)
+
+
+class MissionConfig(BaseModel):
+    """A mission: the goal, the controller, the interest rule and the time budget.
+
+    Attributes:
+        goal: goal pose ``(x_m, y_m, theta_rad)``, world frame.
+        controller: navigation parameters (its ``control_period_s`` is the loop period).
+        interest: the object-of-interest stop rule.
+        timeout_s: give up after this long, seconds (of the mission's clock).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    goal: tuple[float, float, float]
+    controller: ControllerConfig = ControllerConfig()
+    interest: InterestConfig = InterestConfig()
+    timeout_s: float = Field(default=300.0, gt=0.0)
+
+
+@dataclass(frozen=True)
+class StopRecord:
+    """One stop at an object of interest.
+
+    Attributes:
+        label: the detection's label.
+        score: its score.
+        t_start: time the robot was commanded to stop, seconds.
+        t_end: time the robot moved on, seconds.
+        distance_m: range to the object when detected, metres.
+        pose: the robot's pose at the stop, or ``None`` when odometry was missing.
+        image: what the capture callback returned (a path), or ``None``.
+    """
+
+    label: str
+    score: float
+    t_start: float
+    t_end: float
+    distance_m: float
+    pose: Pose2D | None
+    image: str | None
+
+
+@dataclass
+class MissionResult:
+    """The outcome of :func:`run_mission`.
+
+    Attributes:
+        goal_reached: the controller reported the goal reached (position and yaw).
+        final_pose: the last odometry pose, or ``None``.
+        stops: every stop at an object of interest.
+        collisions: contacts reported by the source (``extras["collisions"]``), or 0.
+        sim_seconds: mission clock time from start to end, seconds.
+        end_reason: ``"goal_reached"``, ``"timeout"`` or ``"source_ended"``.
+        trajectory: one sample per step.
+        stalls: stalls detected by the controller's progress checker.
+    """
+
+    goal_reached: bool
+    final_pose: Pose2D | None
+    stops: list[StopRecord] = field(default_factory=list)
+    collisions: int = 0
+    sim_seconds: float = 0.0
+    end_reason: str = "timeout"
+    trajectory: list[TrajectorySample] = field(default_factory=list)
+    stalls: int = 0
+
+
+@dataclass
+class _Dwell:
+    detection: DetectionLike
+    t_start: float
+    pose: Pose2D | None
+    image: str | None
+
+
+def _object_position(pose: Pose2D, detection: DetectionLike) -> tuple[float, float]:
+    bearing = float(getattr(detection, "bearing_rad", 0.0))
+    heading = pose.theta_rad + bearing
+    return (
+        pose.x_m + detection.distance_m * math.cos(heading),
+        pose.y_m + detection.distance_m * math.sin(heading),
+    )
+
+
+class _InterestMemory:
+    """Decides which detection starts a stop, remembering the objects already visited."""
+
+    def __init__(self, config: InterestConfig) -> None:
+        self.config = config
+        self.visited: list[tuple[str, float, float]] = []
+        self.last_stop_s: dict[str, float] = {}
+
+    def pick(
+        self, detections: Sequence[DetectionLike], pose: Pose2D | None, now_s: float
+    ) -> DetectionLike | None:
+        cfg = self.config
+        for det in sorted(detections, key=lambda d: d.distance_m):
+            if cfg.labels and det.label not in cfg.labels:
+                continue
+            if det.score < cfg.min_score or det.distance_m > cfg.max_distance_m:
+                continue
+            if pose is None:
+                if now_s - self.last_stop_s.get(det.label, -math.inf) < cfg.rearm_s:
+                    continue
+            else:
+                x, y = _object_position(pose, det)
+                if any(
+                    label == det.label and math.hypot(x - vx, y - vy) < cfg.same_object_m
+                    for label, vx, vy in self.visited
+                ):
+                    continue
+            return det
+        return None
+
+    def remember(self, det: DetectionLike, pose: Pose2D | None, now_s: float) -> None:
+        self.last_stop_s[det.label] = now_s
+        if pose is not None:
+            self.visited.append((det.label, *_object_position(pose, det)))
+
+
+def run_mission(
+    source: SensorSource,
+    base: RobotBase,
+    clock: Clock,
+    config: MissionConfig,
+    detector: FrameDetector | None = None,
+    capture: CaptureCallback | None = None,
+    on_step: Callable[[TrajectorySample], None] | None = None,
+) -> MissionResult:
+    """Run the navigate-and-interact loop until the goal, the timeout, or the source's end.
+
+    Args:
+        source: frames (scan + odometry pose; ``extras["collisions"]`` is read if present).
+        base: receives one command per step (and a final stop).
+        clock: the mission's time; ``sleep`` advances a simulator.
+        config: goal, controller, interest rule, timeout.
+        detector: optional ``frame -> detections``.
+        capture: optional callback that saves the annotated image at each stop.
+        on_step: optional observer of every logged sample (progress bars).
+    """
+    controller = NavigationController(config.controller)
+    controller.set_goal(Pose2D(*config.goal))
+    memory = _InterestMemory(config.interest)
+    period = config.controller.control_period_s
+    start = clock.now()
+    result = MissionResult(goal_reached=False, final_pose=None)
+    dwell: _Dwell | None = None
+    while True:
+        now = clock.now()
+        if now - start > config.timeout_s:
+            result.end_reason = "timeout"
+            break
+        frame = source.read()
+        if frame is None:
+            result.end_reason = "source_ended"
+            break
+        pose = frame.pose
+        result.final_pose = pose if pose is not None else result.final_pose
+        collisions = frame.extras.get("collisions")
+        if isinstance(collisions, int):
+            result.collisions = collisions
+        if dwell is not None and now - dwell.t_start >= config.interest.dwell_s:
+            result.stops.append(
+                StopRecord(
+                    dwell.detection.label,
+                    float(dwell.detection.score),
+                    dwell.t_start,
+                    now,
+                    float(dwell.detection.distance_m),
+                    dwell.pose,
+                    dwell.image,
+                )
+            )
+            dwell = None
+            controller.pause()
+        if dwell is None and detector is not None:
+            chosen = memory.pick(detector(frame), pose, now)
+            if chosen is not None:
+                memory.remember(chosen, pose, now)
+                base.send(Twist())
+                image = capture(frame, chosen, len(result.stops)) if capture else None
+                dwell = _Dwell(chosen, now, pose, image)
+        if dwell is not None:
+            command, mode = Twist(), DWELL_MODE
+        else:
+            out = controller.step(now, frame.scan, pose, frame.stamp_s if pose else None)
+            command, mode = out.twist, out.mode.value
+            if out.mode is Mode.GOAL_REACHED:
+                result.goal_reached = True
+        base.send(command)
+        if pose is not None:
+            sample = TrajectorySample(
+                now - start,
+                pose.x_m,
+                pose.y_m,
+                pose.theta_rad,
+                command.linear_mps,
+                command.angular_radps,
+                mode,
+            )
+            result.trajectory.append(sample)
+            if on_step is not None:
+                on_step(sample)
+        if result.goal_reached:
+            result.end_reason = "goal_reached"
+            break
+        clock.sleep(period)
+    base.send(Twist())
+    result.sim_seconds = clock.now() - start
+    result.stalls = controller.stalls
+    return result
+
+
+def write_trajectory_csv(path: Path, samples: Sequence[TrajectorySample]) -> Path:
+    """Write ``samples`` as CSV with the header ``t_s,x_m,y_m,theta_rad,v_mps,omega_radps,mode``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(TRAJECTORY_COLUMNS)
+        for s in samples:
+            writer.writerow(
+                [
+                    f"{s.t_s:.3f}",
+                    f"{s.x_m:.4f}",
+                    f"{s.y_m:.4f}",
+                    f"{s.theta_rad:.4f}",
+                    f"{s.v_mps:.4f}",
+                    f"{s.omega_radps:.4f}",
+                    s.mode,
+                ]
+            )
+    return path

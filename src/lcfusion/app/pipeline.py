@@ -1,0 +1,286 @@
+"""The detection pipeline: one (scan, image) pair in, labelled detections out.
+
+Stages, each a pure core function except the classifier, which is a port::
+
+    localise (scan → clusters) → select (closest | all) → propose_boxes (per cluster)
+      → crop_boxes (views, no copy) → Classifier.classify (ONE batch for every box of every
+      selected cluster) → vote (per cluster) → filter (labels of interest, minimum score)
+
+A frame makes at most one ``classify`` call: none when no selected cluster has a box in view.
+Every stage is timed (milliseconds, :func:`time.perf_counter`); ``timing_ms`` holds the keys
+``localise``, ``select``, ``proposals``, ``crop``, ``classify``, ``vote`` and ``total``, so
+the overhead outside the network is ``total − classify``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from lcfusion.app.serialize import frame_record
+from lcfusion.core.clustering import ClusteringConfig, SelectionMode, localise, select_clusters
+from lcfusion.core.ports import Classifier
+from lcfusion.core.preprocessing import crop_boxes
+from lcfusion.core.proposals import ProposalConfig, propose_boxes
+from lcfusion.core.types import (
+    BoxProposal,
+    CameraModel,
+    Cluster,
+    Detection,
+    Extrinsic,
+    LaserScan,
+    Prediction,
+    UInt8Image,
+)
+from lcfusion.core.voting import VotingScheme, vote
+from lcfusion.errors import ClassifierError, ConfigError, ImageError
+
+__all__ = ["TIMING_STAGES", "DetectionPipeline", "FrameResult", "PipelineConfig"]
+
+#: The keys of :attr:`FrameResult.timing_ms`, in pipeline order.
+TIMING_STAGES: tuple[str, ...] = (
+    "localise",
+    "select",
+    "proposals",
+    "crop",
+    "classify",
+    "vote",
+    "total",
+)
+
+
+class PipelineConfig(BaseModel):
+    """Settings of :class:`DetectionPipeline` (validated at the boundary, frozen).
+
+    Attributes:
+        clustering: DBSCAN settings of the localisation.
+        proposals: box-proposal settings (heights, anchor, laser height above the floor).
+        selection: ``"closest"`` (the thesis': the nearest cluster in view) or ``"all"``.
+        voting: ``"cumulative"`` (the thesis') or ``"simple"``.
+        top_k: how many (label, probability) pairs per box the classifier returns for voting.
+        interest_labels: the objects of interest; when non-empty, detections whose voted
+            label is not among them are dropped. Empty: keep every label.
+        min_score: detections whose voting score is below it are dropped (cumulative scores
+            are sums over the boxes, so they range over [0, n_boxes]).
+        scan_z_m: height of the scan plane in the laser frame, metres (0 for a frame at the
+            laser itself).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    clustering: ClusteringConfig = ClusteringConfig()
+    proposals: ProposalConfig = ProposalConfig()
+    selection: SelectionMode = SelectionMode.CLOSEST
+    voting: VotingScheme = VotingScheme.CUMULATIVE
+    top_k: int = Field(default=5, ge=1)
+    interest_labels: tuple[str, ...] = ()
+    min_score: float = Field(default=0.0, ge=0.0)
+    scan_z_m: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class FrameResult:
+    """What the pipeline found in one frame.
+
+    Attributes:
+        stamp_s: the scan's stamp, seconds.
+        clusters: every cluster of the scan, nearest first (laser frame).
+        selected: the clusters that went on to recognition (a subset of ``clusters``).
+        detections: the kept detections, in the order of ``selected``.
+        timing_ms: milliseconds per stage (see :data:`TIMING_STAGES`).
+        n_forward_passes: classifier calls made for this frame (0 or 1).
+    """
+
+    stamp_s: float
+    clusters: list[Cluster]
+    selected: list[Cluster]
+    detections: list[Detection]
+    timing_ms: dict[str, float] = field(default_factory=dict)
+    n_forward_passes: int = 0
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON-ready record: ``{"stamp", "clusters", "detections", "timing_ms"}``.
+
+        See :func:`lcfusion.app.serialize.frame_record` for the schema.
+        """
+        return frame_record(self.stamp_s, self.clusters, self.detections, self.timing_ms)
+
+    def to_json(self, indent: int | None = None) -> str:
+        """:meth:`to_dict` as JSON text (strict JSON: no NaN or infinity)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+
+class _Stopwatch:
+    """Accumulates milliseconds per stage between successive :meth:`lap` calls."""
+
+    def __init__(self) -> None:
+        self.start = time.perf_counter()
+        self._last = self.start
+        self.laps: dict[str, float] = {}
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.laps[stage] = self.laps.get(stage, 0.0) + (now - self._last) * 1e3
+        self._last = now
+
+    def finish(self) -> dict[str, float]:
+        self.laps["total"] = (time.perf_counter() - self.start) * 1e3
+        return {stage: self.laps.get(stage, 0.0) for stage in TIMING_STAGES}
+
+
+class DetectionPipeline:
+    """Laser-camera detection for one calibrated rig (camera model + laser→camera extrinsic).
+
+    Args:
+        classifier: any implementation of the :class:`~lcfusion.core.ports.Classifier` port.
+        camera: the camera model; images must have its size.
+        extrinsic: the laser→camera extrinsic and its projection convention.
+        config: the pipeline settings (default :class:`PipelineConfig`).
+
+    Raises:
+        ConfigError: an interest label the classifier does not know (when it reports labels).
+    """
+
+    def __init__(
+        self,
+        classifier: Classifier,
+        camera: CameraModel,
+        extrinsic: Extrinsic,
+        config: PipelineConfig | None = None,
+    ) -> None:
+        self._classifier = classifier
+        self._camera = camera
+        self._extrinsic = extrinsic
+        self._config = config if config is not None else PipelineConfig()
+        known = set(classifier.labels)
+        unknown = [label for label in self._config.interest_labels if label not in known]
+        if known and unknown:
+            raise ConfigError(
+                f"interest_labels {unknown} are not labels of model {classifier.name!r} "
+                f"(e.g. {sorted(known)[:5]})"
+            )
+
+    @property
+    def classifier(self) -> Classifier:
+        """The classifier every frame's crops go to."""
+        return self._classifier
+
+    @property
+    def camera(self) -> CameraModel:
+        """The camera model of the rig."""
+        return self._camera
+
+    @property
+    def extrinsic(self) -> Extrinsic:
+        """The laser→camera extrinsic of the rig."""
+        return self._extrinsic
+
+    @property
+    def config(self) -> PipelineConfig:
+        """The pipeline settings."""
+        return self._config
+
+    def check_image(self, image: UInt8Image) -> None:
+        """Raise :class:`ImageError` unless ``image`` is uint8 RGB of the camera's size."""
+        array = np.asarray(image)
+        if array.dtype != np.uint8 or array.ndim != 3 or array.shape[2] != 3:
+            raise ImageError(
+                f"image must be a uint8 H×W×3 RGB array, got dtype {array.dtype} and shape "
+                f"{array.shape}"
+            )
+        height, width = array.shape[:2]
+        if (width, height) != (self._camera.width_px, self._camera.height_px):
+            raise ImageError(
+                f"image is {width}x{height} px but the camera model is "
+                f"{self._camera.width_px}x{self._camera.height_px} px"
+            )
+
+    def detect(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:
+        """Run the whole pipeline on one scan and its paired RGB image (uint8, H×W×3).
+
+        With ``image=None`` only the localisation runs (clusters with their pixel spans,
+        no detections, no classifier call).
+
+        Raises:
+            ImageError: the image is not uint8 RGB or its size differs from the camera's.
+            ClassifierError: the classifier returned a wrong number of predictions.
+            VotingError / ProposalError / ClusteringError: invalid inputs of a core stage.
+        """
+        if image is not None:
+            self.check_image(image)
+        config = self._config
+        watch = _Stopwatch()
+        clusters = localise(
+            scan, self._extrinsic, self._camera, config.clustering, z_m=config.scan_z_m
+        )
+        watch.lap("localise")
+        if image is None:
+            return FrameResult(scan.stamp_s, clusters, [], [], watch.finish())
+        selected = select_clusters(clusters, config.selection)
+        watch.lap("select")
+        boxes_per_cluster = [
+            propose_boxes(cluster, self._camera, self._extrinsic, config.proposals)
+            for cluster in selected
+        ]
+        watch.lap("proposals")
+        all_boxes = [box for boxes in boxes_per_cluster for box in boxes]
+        crops = crop_boxes(image, all_boxes)
+        watch.lap("crop")
+        predictions: list[Prediction] = []
+        n_passes = 0
+        if crops:
+            predictions = self._classifier.classify(crops, top_k=config.top_k)
+            n_passes = 1
+            if len(predictions) != len(crops):
+                raise ClassifierError(
+                    f"classifier {self._classifier.name!r} returned {len(predictions)} "
+                    f"predictions for {len(crops)} crops"
+                )
+        watch.lap("classify")
+        detections = self._vote_all(selected, boxes_per_cluster, predictions)
+        watch.lap("vote")
+        return FrameResult(scan.stamp_s, clusters, selected, detections, watch.finish(), n_passes)
+
+    def __call__(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:
+        """Same as :meth:`detect`."""
+        return self.detect(scan, image)
+
+    def _vote_all(
+        self,
+        selected: Sequence[Cluster],
+        boxes_per_cluster: Sequence[Sequence[BoxProposal]],
+        predictions: Sequence[Prediction],
+    ) -> list[Detection]:
+        config = self._config
+        interest = set(config.interest_labels)
+        detections: list[Detection] = []
+        start = 0
+        for cluster, boxes in zip(selected, boxes_per_cluster, strict=True):
+            mine = predictions[start : start + len(boxes)]
+            start += len(boxes)
+            if not boxes:
+                continue
+            result = vote(mine, config.voting)
+            if interest and result.label not in interest:
+                continue
+            if result.score < config.min_score:
+                continue
+            detections.append(
+                Detection(
+                    label=result.label,
+                    score=result.score,
+                    box=boxes[result.box_index],
+                    proposals=tuple(boxes),
+                    distance_m=cluster.nearest_m,
+                    bearing_rad=cluster.bearing_rad,
+                    cluster=cluster,
+                    scheme=config.voting.value,
+                    probability=result.probability,
+                )
+            )
+        return detections

@@ -1,0 +1,260 @@
+"""Fast exact DBSCAN for the small point sets of one laser scan, and a breakpoint segmenter.
+
+:func:`fast_dbscan_labels` returns **the same labels** as scikit-learn's
+``DBSCAN(eps, min_samples).fit_predict(features)`` — not only the same partition: the same
+core points, the same cluster numbers and the same border-point assignment — in pure numpy,
+about 10× faster for a 361-beam scan (``docs/performance.md``).
+
+Neighbourhoods use the distance scikit-learn's kd-tree and ball-tree compare:
+``(x_i0 − x_j0)² + (x_i1 − x_j1)² + … ≤ eps²`` in float64, the point itself included. Candidate
+pairs come from a uniform grid of ``eps``-sized cells over the first two feature axes (points
+sorted by cell; two ``searchsorted`` calls give every point's candidate ranges; a scan's few
+hundred points make a few thousand candidates), or for one-dimensional features from a
+sort-and-sweep. Both only *propose* candidates, with margins that provably cover float
+rounding; membership is decided by the exact test above.
+
+Labels follow scikit-learn's ``dbscan_inner``, which expands clusters depth-first from core
+points in index order: cluster ``k`` is the one whose lowest-index core point is the
+``k``-th lowest, and a border point (non-core, within ``eps`` of a core point) goes to the
+first cluster that reaches it, i.e. the lowest-numbered cluster among its core neighbours.
+Connected components of the core points are found by collapsing runs of consecutive core
+points that are neighbours (a scan's clusters are mostly such runs, in beam order) and
+joining the runs by min-label propagation with pointer jumping.
+
+Known difference (documented, tested): scikit-learn's own decisions are not consistent at the
+last bit. Its trees accept whole nodes when the *square-rooted* bound is ≤ eps, and its brute
+path (taken under ``algorithm="auto"`` for fewer than 12 points) uses ``‖a‖² − 2a·b + ‖b‖²``.
+A pair whose squared distance lies within rounding error of eps² can therefore be a neighbour
+for scikit-learn and not here, or the reverse. Exact ties (e.g. points exactly ``eps`` apart
+along an axis, or on a dyadic grid) agree.
+
+:func:`breakpoint_labels` is *not* DBSCAN: classic scan-order breakpoint segmentation.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from lcfusion.core.types import BoolArray, FloatArray, IntArray
+from lcfusion.errors import ClusteringError
+
+__all__ = ["breakpoint_labels", "fast_dbscan_labels", "neighbour_pairs"]
+
+#: Relative slack that keeps the candidate windows a superset under float rounding
+#: (8 units in the last place of the largest magnitude involved, see ``_sweep_candidates``).
+_SLACK = 1e-15
+
+
+def _check(features: FloatArray, eps: float) -> FloatArray:
+    if not eps > 0.0 or not np.isfinite(eps):
+        raise ClusteringError(f"eps must be positive and finite, got {eps}")
+    x = np.asarray(features, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] == 0:
+        raise ClusteringError(f"features must be (N, D) with D >= 1, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ClusteringError("features contain NaN or inf; drop invalid beams first")
+    return np.ascontiguousarray(x)
+
+
+def _squared_distances(x: FloatArray, i: IntArray, j: IntArray) -> FloatArray:
+    # Summed dimension by dimension in index order, as scikit-learn's rdist does, so that
+    # fl(d²) is bit-for-bit the value its kd-tree compares with eps².
+    if x.shape[1] == 2:
+        z = x.view(np.complex128).reshape(-1)
+        dz = z[j] - z[i]
+        d2: FloatArray = dz.real * dz.real + dz.imag * dz.imag
+        return d2
+    d2 = np.zeros(i.size)
+    for k in range(x.shape[1]):
+        dk = x[j, k] - x[i, k]
+        d2 += dk * dk
+    return d2
+
+
+def _expand(lo: IntArray, hi: IntArray, owner: IntArray) -> tuple[IntArray, IntArray]:
+    """All (owner[k], m) for m in [lo[k], hi[k]) — ragged ranges flattened with numpy."""
+    length = hi - lo
+    ends = np.cumsum(length)
+    total = int(ends[-1])
+    first = np.repeat(owner, length)
+    second = np.arange(total, dtype=np.int64) + np.repeat(lo - (ends - length), length)
+    return first, second
+
+
+def _sweep_candidates(x: FloatArray, eps: float) -> tuple[IntArray, IntArray, IntArray]:
+    """Sort along axis 0; candidate pairs (p, q), p < q sorted positions, and the order.
+
+    A neighbour has fl((v_q − v_p)²) ≤ fl(eps²), hence v_q − v_p ≤ eps(1 + u)² in exact
+    arithmetic (u = 2⁻⁵³); searching for v_p + eps + slack with slack = 1e-15 (eps + max|v|)
+    ≥ 8u (eps + max|v|) keeps every such q inside the window despite the rounding of the sum.
+    """
+    values = x[:, 0]
+    order = np.argsort(values, kind="stable")
+    ordered = values[order]
+    slack = _SLACK * (eps + max(abs(float(ordered[0])), abs(float(ordered[-1]))))
+    hi = np.searchsorted(ordered, ordered + (eps + slack), side="right")
+    position = np.arange(1, values.size + 1, dtype=np.int64)
+    first, second = _expand(position, hi, position - 1)
+    return order, first, second
+
+
+def _grid_candidates(x: FloatArray, eps: float) -> tuple[IntArray, IntArray, IntArray]:
+    """Cells of side ~eps over axes 0 and 1; candidate pairs (p, q) of sorted positions.
+
+    Cells are ``eps·(1 + 1e-6)`` wide (wider if more than 2³⁰ cells per axis would be
+    needed), so that ⌊(v − v_min) / cell⌋ of two neighbours differ by at most one despite
+    rounding. Points are sorted by cell; each looks at the rest of its own cell column
+    (rows r−1…r+1, later in the order: one contiguous key range) and at rows r−1…r+1 of the
+    next column (another one).
+    """
+    u, w = x[:, 0], x[:, 1]
+    u0, w0 = float(u.min()), float(w.min())
+    span = max(float(u.max()) - u0, float(w.max()) - w0)
+    cell = max(eps * (1.0 + 1e-6), span / 2.0**30)
+    row = ((w - w0) / cell).astype(np.int64)
+    height = int(row.max()) + 2  # rows −1 and max + 1 never exist: no wrap-around
+    key = ((u - u0) / cell).astype(np.int64) * height + row
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    hi = np.searchsorted(ordered, np.concatenate([ordered + 1, ordered + (height + 1)]), "right")
+    next_lo = np.searchsorted(ordered, ordered + (height - 1), side="left")
+    position = np.arange(1, key.size + 1, dtype=np.int64)
+    first, second = _expand(
+        np.concatenate([position, next_lo]), hi, np.concatenate([position, position]) - 1
+    )
+    return order, first, second
+
+
+def neighbour_pairs(
+    features: FloatArray, eps: float, method: Literal["auto", "sweep", "grid"] = "auto"
+) -> tuple[IntArray, IntArray]:
+    """Every unordered pair of distinct points within ``eps`` (the DBSCAN neighbour relation).
+
+    Args:
+        features: (N, D) float64 features (units of ``eps``).
+        eps: neighbourhood radius, > 0.
+        method: ``"grid"`` (eps-sized cells over axes 0 and 1), ``"sweep"`` (sort along
+            axis 0 and search a window of eps: fast when points spread along axis 0, quadratic
+            when they line up across it), or ``"auto"`` (the grid for D ≥ 2, the sweep for
+            D = 1). All give the same pairs.
+
+    Returns:
+        (i, j) int64 arrays of original indices with i ≠ j; each pair appears once, in no
+        particular orientation.
+
+    Raises:
+        ClusteringError: for eps ≤ 0, a shape other than (N, D) or non-finite features.
+    """
+    x = _check(features, eps)
+    if x.shape[0] < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    if method == "sweep" or x.shape[1] == 1:
+        order, first, second = _sweep_candidates(x, eps)
+    else:
+        order, first, second = _grid_candidates(x, eps)
+    # Distances in sorted order (contiguous gathers); only the kept pairs are mapped back.
+    ordered = x[order]
+    keep = np.flatnonzero(_squared_distances(ordered, first, second) <= eps * eps)
+    return order[first[keep]], order[second[keep]]
+
+
+def _components(core: BoolArray, i: IntArray, j: IntArray) -> IntArray:
+    """Component number of every core point, in core-point order, numbered by lowest member.
+
+    ``(i, j)`` are the core–core edges (original indices). Consecutive core points (in index
+    order) joined by an edge form a run; runs are then merged along the remaining edges by
+    min-label propagation with pointer jumping (a label only ever points to a lower run of
+    the same component, so the fixed point is each component's lowest run).
+    """
+    rank = np.cumsum(core) - 1  # position of each core point among the core points
+    ri, rj = rank[i], rank[j]
+    chained = np.zeros(int(rank[-1]) + 1, dtype=np.bool_)
+    chained[np.maximum(ri, rj)[np.abs(ri - rj) == 1]] = True
+    run = np.cumsum(~chained) - 1  # run number of each core point
+    ra, rb = run[ri], run[rj]
+    across = np.flatnonzero(ra != rb)
+    if across.size == 0:
+        return run
+    ra, rb = ra[across], rb[across]
+    root: IntArray = np.arange(int(run[-1]) + 1, dtype=np.int64)
+    while True:
+        lowest = np.minimum(root[ra], root[rb])
+        merged = root.copy()
+        np.minimum.at(merged, ra, lowest)
+        np.minimum.at(merged, rb, lowest)
+        merged = merged[merged]
+        if np.array_equal(merged, root):
+            break
+        root = merged
+    component: IntArray = (np.cumsum(root == np.arange(root.size)) - 1)[root][run]
+    return component
+
+
+def fast_dbscan_labels(features: FloatArray, eps: float, min_samples: int) -> IntArray:
+    """DBSCAN labels identical to scikit-learn's for (N, D) features; −1 marks noise.
+
+    See the module docstring for the neighbour test, the label order and the one documented
+    difference (float ties within rounding of eps²).
+
+    Raises:
+        ClusteringError: for eps ≤ 0, min_samples < 1, a shape other than (N, D) or
+            non-finite features.
+    """
+    if min_samples < 1:
+        raise ClusteringError(f"min_samples must be at least 1, got {min_samples}")
+    x = _check(features, eps)
+    n = x.shape[0]
+    labels = np.full(n, -1, dtype=np.int64)
+    i, j = neighbour_pairs(x, eps)
+    both_ends = np.concatenate([i, j])
+    # A point's neighbourhood counts itself, as scikit-learn's does.
+    core = np.bincount(both_ends, minlength=n) >= min_samples - 1
+    if not np.any(core):
+        return labels
+    core_ends = core[both_ends]
+    core_i, core_j = core_ends[: i.size], core_ends[i.size :]
+    both = core_i & core_j
+    labels[core] = _components(core, i[both], j[both])
+    one = np.flatnonzero(core_i != core_j)
+    if one.size:
+        # Border points: the lowest cluster number among their core neighbours, which is the
+        # first cluster scikit-learn's index-ordered expansion reaches them from.
+        bi, bj, from_i = i[one], j[one], core_i[one]
+        border = np.where(from_i, bj, bi)
+        best = np.full(n, n, dtype=np.int64)
+        np.minimum.at(best, border, labels[np.where(from_i, bi, bj)])
+        reached = best < n
+        labels[reached] = best[reached]
+    return labels
+
+
+def breakpoint_labels(features: FloatArray, max_gap: float, min_points: int) -> IntArray:
+    """Scan-order breakpoint segmentation (not DBSCAN); −1 marks points in short segments.
+
+    Points are taken in their given order (a scan's beam order). A new segment starts wherever
+    the feature-space distance between consecutive points exceeds ``max_gap``; segments with
+    fewer than ``min_points`` points become noise. Segments are numbered 0, 1, … in scan order.
+    Unlike DBSCAN, an object interrupted by one stray return splits in two, and two objects
+    far apart in beam order never merge. A 360° scan is not wrapped around.
+
+    Raises:
+        ClusteringError: for max_gap ≤ 0, min_points < 1, a shape other than (N, D) or
+            non-finite features.
+    """
+    if min_points < 1:
+        raise ClusteringError(f"min_points must be at least 1, got {min_points}")
+    x = _check(features, max_gap)
+    n = x.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    step = np.diff(x, axis=0)
+    gap = np.einsum("ij,ij->i", step, step) > max_gap * max_gap
+    segment = np.concatenate([[0], np.cumsum(gap)])
+    sizes = np.bincount(segment)
+    kept = sizes >= min_points
+    renumber = np.where(kept, np.cumsum(kept) - 1, -1)
+    labels: IntArray = renumber[segment]
+    return labels

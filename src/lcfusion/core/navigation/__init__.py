@@ -1,0 +1,74 @@
+"""Navigation: differential-drive kinematics, potential fields and the controller.
+
+Pure maths over the core types (:class:`~lcfusion.core.types.Pose2D`,
+:class:`~lcfusion.core.types.Twist`, :class:`~lcfusion.core.types.LaserScan`); no I/O.
+"""
+
+from __future__ import annotations
+
+from lcfusion.core.navigation.controller import (
+    ControllerConfig,
+    ControlOutput,
+    EscapeConfig,
+    GoalConfig,
+    GuardConfig,
+    Mode,
+    NavigationController,
+    PControlConfig,
+    ProgressConfig,
+    SwitchConfig,
+    WatchdogConfig,
+    arc_free_distance,
+)
+from lcfusion.core.navigation.kinematics import (
+    DiffDriveLimits,
+    body_twist,
+    clip_to_velocity_limits,
+    integrate_pose,
+    limit_twist,
+    wheel_speeds,
+    wrap_angle,
+)
+from lcfusion.core.navigation.potential import (
+    ObstacleModel,
+    PotentialConfig,
+    attractive_force,
+    attractive_potential,
+    force_to_twist,
+    obstacle_points,
+    repulsive_force,
+    repulsive_potential,
+)
+from lcfusion.core.navigation.trajectory import TrajectorySample, trajectory_arrays
+
+__all__ = [
+    "ControlOutput",
+    "ControllerConfig",
+    "DiffDriveLimits",
+    "EscapeConfig",
+    "GoalConfig",
+    "GuardConfig",
+    "Mode",
+    "NavigationController",
+    "ObstacleModel",
+    "PControlConfig",
+    "PotentialConfig",
+    "ProgressConfig",
+    "SwitchConfig",
+    "TrajectorySample",
+    "WatchdogConfig",
+    "arc_free_distance",
+    "attractive_force",
+    "attractive_potential",
+    "body_twist",
+    "clip_to_velocity_limits",
+    "force_to_twist",
+    "integrate_pose",
+    "limit_twist",
+    "obstacle_points",
+    "repulsive_force",
+    "repulsive_potential",
+    "trajectory_arrays",
+    "wheel_speeds",
+    "wrap_angle",
+]
