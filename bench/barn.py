@@ -8,8 +8,9 @@ Usage::
 Each world runs in lcfusion's 2D kinematic simulator (Jackal-sized disc of radius 0.33 m,
 270° laser with 0.5° beams and 10 m range; see ``lcfusion.adapters.sim.barn``), once per
 controller, from the BARN start to within 1 m of the BARN goal, with BARN's 100 s timeout;
-the first contact ends a run as a collision. Prints a table, writes trajectory plots of a few
-worlds to ``--out``, and with ``--json`` prints
+the first contact ends a run as a collision. Prints a table, writes ``episodes.csv`` (one row
+per world and controller) and trajectory plots of a few worlds to ``--out``, and with
+``--json`` prints
 ``{"thesis": {"success", "collisions", "timeouts", "metric"}, "lcfusion": {...}, "worlds": N}``
 as its last line.
 """
@@ -103,6 +104,16 @@ def main(argv: list[str] | None = None) -> int:
             f"{name:<10} {s['success']:>8.3f} {s['collisions']:>10d} {s['timeouts']:>9d} "
             f"{s['metric']:>7.4f}"
         )
+    args.out.mkdir(parents=True, exist_ok=True)
+    with (args.out / "episodes.csv").open("w", encoding="utf-8") as table:
+        table.write("world,controller,status,time_s,path_length_m,metric,stalls\n")
+        for result in results:
+            for name in CONTROLLERS:
+                e = result[name]
+                table.write(
+                    f"{e.world},{name},{e.status},{e.time_s:.2f},{e.path_length_m:.3f},"
+                    f"{e.metric:.4f},{e.stalls}\n"
+                )
     data = BarnWorlds(args.data)
     for result in results:
         index = result[CONTROLLERS[0]].world

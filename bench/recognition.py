@@ -1,9 +1,9 @@
 """Recognition timings: EfficientNet-Lite0 in torch eager vs ONNX Runtime, and ResNet18 at 256².
 
 Times ``classifier.classify(crops)`` (crop preprocessing + one forward pass + softmax/top-k) on
-three crops of a 640×480 frame, as the detector runs it per object, plus the forward pass
-alone. Every backend runs in the same process, one after the other, with the same thread
-count, so their ratio is meaningful on a noisy machine.
+three crops of a 640×480 frame, as the detector runs it per object, plus the forward pass and
+the preprocessing alone. Every backend runs in the same process, round-robin, with the same
+thread count, so their ratio is meaningful on a noisy machine.
 
     .venv/bin/python bench/recognition.py [--threads 2] [--repeats 20] [--json]
 
@@ -39,25 +39,34 @@ def frame_and_boxes() -> tuple[np.ndarray, list[BoxProposal]]:
     return frame, boxes
 
 
-def timings_ms(fn: Callable[[], object], repeats: int, warmup: int = 3) -> dict[str, float]:
-    """Median, p90 and p99 wall time of ``fn``, and its median process CPU time, in ms.
+def interleaved_ms(
+    fns: dict[str, Callable[[], object]], repeats: int, warmup: int = 3
+) -> dict[str, dict[str, float]]:
+    """Per function: median, p90 and p99 wall time and median process CPU time, in ms.
 
-    On a shared machine the CPU time of a single-threaded run is the steadier figure: it
-    does not count the time the process waited for a core.
+    The functions run round-robin (one call of each per round), so a burst of load on a
+    shared machine hits all of them alike and their ratios stay meaningful. The CPU time of a
+    single-threaded run is the steadier figure: it does not count waiting for a core.
     """
     for _ in range(warmup):
-        fn()
-    wall, cpu = [], []
+        for fn in fns.values():
+            fn()
+    wall: dict[str, list[float]] = {name: [] for name in fns}
+    cpu: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeats):
-        start, start_cpu = time.perf_counter(), time.process_time()
-        fn()
-        wall.append((time.perf_counter() - start) * 1e3)
-        cpu.append((time.process_time() - start_cpu) * 1e3)
+        for name, fn in fns.items():
+            start, start_cpu = time.perf_counter(), time.process_time()
+            fn()
+            wall[name].append((time.perf_counter() - start) * 1e3)
+            cpu[name].append((time.process_time() - start_cpu) * 1e3)
     return {
-        "median": statistics.median(wall),
-        "p90": float(np.percentile(wall, 90)),
-        "p99": float(np.percentile(wall, 99)),
-        "cpu_median": statistics.median(cpu),
+        name: {
+            "median": statistics.median(wall[name]),
+            "p90": float(np.percentile(wall[name], 90)),
+            "p99": float(np.percentile(wall[name], 99)),
+            "cpu_median": statistics.median(cpu[name]),
+        }
+        for name in fns
     }
 
 
@@ -97,19 +106,23 @@ def main() -> None:
             "resnet18@256 torch (thesis)": resnet,
             "resnet18@256 onnx": resnet_onnx,
         }
+        fns: dict[str, Callable[[], object]] = {}
         for name, classifier in cases.items():
             batch = preprocess_batch(crops, classifier.spec.preprocessing)
-            classify = timings_ms(lambda c=classifier: c.classify(crops), args.repeats)
-            forward = timings_ms(lambda c=classifier, b=batch: c.forward(b), args.repeats)
-            preprocess = timings_ms(
-                lambda c=classifier: preprocess_batch(crops, c.spec.preprocessing), args.repeats
+            fns[f"{name}/classify"] = lambda c=classifier: c.classify(crops)
+            fns[f"{name}/forward"] = lambda c=classifier, b=batch: c.forward(b)
+            fns[f"{name}/preprocess"] = lambda c=classifier: preprocess_batch(
+                crops, c.spec.preprocessing
             )
+        timed = interleaved_ms(fns, args.repeats)
+        for name in cases:
+            classify = timed[f"{name}/classify"]
             results[name] = {
                 "classify_ms": classify["median"],
                 "classify_p90_ms": classify["p90"],
                 "classify_cpu_ms": classify["cpu_median"],
-                "forward_ms": forward["median"],
-                "preprocess_ms": preprocess["median"],
+                "forward_ms": timed[f"{name}/forward"]["median"],
+                "preprocess_ms": timed[f"{name}/preprocess"]["median"],
             }
     load = os.getloadavg()[0]
     print(

@@ -63,6 +63,7 @@ from lcfusion.core.types import (
     CameraModel,
     Cluster,
     Extrinsic,
+    FloatArray,
     LaserScan,
     UInt8Image,
 )
@@ -188,6 +189,13 @@ def baseline_localisation(
     return propose_boxes(chosen, camera, EXTRINSIC, proposals) if chosen else []
 
 
+def points_and_features(scan: LaserScan) -> FloatArray:
+    """The first stages of ``localise``: points, camera frame, (Y_cam, r) features."""
+    points = scan_to_points(scan)
+    camera_points = laser_to_camera(points.xyz_m, EXTRINSIC)
+    return cluster_features(points, camera_points, "thesis", EXTRINSIC.convention)
+
+
 def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
     """Localisation of the LMS200 scan, both pipelines interleaved, plus where the time goes."""
     scan, camera = lms200_scan(), CAMERAS["640x480"]
@@ -211,12 +219,7 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
         "lcfusion: DBSCAN (breakpoint, not DBSCAN)": lambda: cluster_labels(
             features, ClusteringConfig(**{**clustering.model_dump(), "backend": "breakpoint"})
         ),
-        "lcfusion: scan → points → features": lambda: cluster_features(
-            scan_to_points(scan),
-            laser_to_camera(scan_to_points(scan).xyz_m, EXTRINSIC),
-            "thesis",
-            EXTRINSIC.convention,
-        ),
+        "lcfusion: scan → points → features": lambda: points_and_features(scan),
         "lcfusion: projection of all points": lambda: project_points(
             points_camera, camera, EXTRINSIC.convention
         ),
@@ -319,16 +322,22 @@ def bench_end_to_end(
     }
 
 
-def bench_all_objects(frames: int, pipeline: DetectionPipeline) -> dict[str, Any]:
-    """All five objects of the LMS200 scene recognised in one frame (640×480)."""
+def bench_all_objects(frames: int, pipeline: DetectionPipeline, budget_s: float) -> dict[str, Any]:
+    """All five objects of the LMS200 scene recognised in one frame (640×480).
+
+    Stops early (after at least 5 frames) once ``budget_s`` seconds have passed.
+    """
     camera = CAMERAS["640x480"]
     config = pipeline.config.model_copy(update={"selection": "all"})
     ours = DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, config)
     image, scan = frame_image(camera), lms200_scan()
     first = ours.detect(scan, image)
-    totals = [ours.detect(scan, image).timing_ms["total"] for _ in range(frames)]
+    totals: list[float] = []
+    deadline = time.perf_counter() + budget_s
+    while len(totals) < frames and (len(totals) < 5 or time.perf_counter() < deadline):
+        totals.append(ours.detect(scan, image).timing_ms["total"])
     return {
-        "frames": frames,
+        "frames": len(totals),
         "objects_selected": len(first.selected),
         "detections_per_frame": len(first.detections),
         "total_ms": summary(totals),
@@ -342,7 +351,10 @@ def _row(name: str, stats: dict[str, float]) -> str:
 
 def print_table(results: dict[str, Any]) -> None:
     """The human-readable table (milliseconds)."""
-    print(f"machine: {results['machine']}")
+    print(
+        f"machine: {results['machine']}; 1-min load average {results['load_average_at_start']:.1f}"
+        f" at start, {results['load_average_at_end']:.1f} at end (other jobs share the CPUs)"
+    )
     print(f"  {'stage':<48s} {'median':>10s} {'p90':>10s} {'p99':>10s}   (ms)")
     local = results["localisation"]
     print(
@@ -377,6 +389,75 @@ def print_table(results: dict[str, Any]) -> None:
         print(f"  {key}: {value}")
 
 
+def markdown_table(results: dict[str, Any]) -> str:
+    """The headline figures and the per-stage medians as a Markdown table."""
+    local = results["localisation"]["stages_ms"]
+    e2e = results["end_to_end"]
+    lines = [
+        f"Machine: {results['machine']}; 1-min load average "
+        f"{results['load_average_at_start']:.1f} at start, "
+        f"{results['load_average_at_end']:.1f} at end. Command: `{results['command']}`.",
+        "",
+        "| measure | baseline (thesis) | lcfusion | ratio |",
+        "|---|---:|---:|---:|",
+    ]
+
+    def add(name: str, base: float, ours: float, unit: str, higher_is_better: bool) -> None:
+        ratio = ours / base if higher_is_better else base / ours
+        lines.append(f"| {name} | {base:.3f} {unit} | {ours:.3f} {unit} | {ratio:.1f}× |")
+
+    add(
+        "localisation, 361-beam scan → boxes (median)",
+        local["baseline: localisation"]["median"],
+        local["lcfusion: localisation"]["median"],
+        "ms",
+        higher_is_better=False,
+    )
+    dbscan = next(k for k in local if k.startswith("lcfusion: DBSCAN (") and "breakpoint" not in k)
+    add(
+        "DBSCAN only, same features (median)",
+        local["baseline: DBSCAN (scikit-learn)"]["median"],
+        local[dbscan]["median"],
+        "ms",
+        higher_is_better=False,
+    )
+    real = results["real_scans"]
+    if real["scans"]:
+        add(
+            f"localise, {real['scans']} real scans (median per scan)",
+            real["baseline_localise_ms"]["median"],
+            real["lcfusion_localise_ms"]["median"],
+            "ms",
+            higher_is_better=False,
+        )
+    for size, figures in e2e.items():
+        add(
+            f"end to end, closest object, {size} (median rate)",
+            1e3 / figures["baseline_ms"]["total"]["median"],
+            1e3 / figures["lcfusion_ms"]["total"]["median"],
+            "Hz",
+            higher_is_better=True,
+        )
+    every = results["all_objects"]
+    lines.append(
+        f"| all objects ({every['objects_selected']} clusters), 640x480 | – | "
+        f"{every['hz']:.1f} Hz | – |"
+    )
+    lines += ["", "| stage (ms) | median | p90 | p99 |", "|---|---:|---:|---:|"]
+    rows = list(local.items())
+    for size, figures in e2e.items():
+        rows += [(f"{size} baseline: {k}", v) for k, v in figures["baseline_ms"].items()]
+        rows += [(f"{size} lcfusion: {k}", v) for k, v in figures["lcfusion_ms"].items()]
+        rows.append(
+            (f"{size} lcfusion: total − classify", figures["lcfusion_overhead_outside_network_ms"])
+        )
+    for name, stats in rows:
+        lines.append(
+            f"| {name} | {stats['median']:.3f} | {stats['p90']:.3f} | {stats['p99']:.3f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark; see the module docstring."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -384,6 +465,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (smoke test)")
     parser.add_argument("--threads", type=int, default=2, help="inference threads (default 2)")
     parser.add_argument("--output", type=Path, default=REPO / "bench" / "results.json")
+    parser.add_argument("--markdown", type=Path, help="also write the tables as Markdown here")
     args = parser.parse_args(argv)
 
     started = time.perf_counter()
@@ -399,6 +481,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "command": "python bench/run.py" + (" --quick" if args.quick else ""),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"Python {platform.python_version()}",
+        "load_average_at_start": os.getloadavg()[0],
         "threads": args.threads,
         "lcfusion_classifier": f"{pipeline.classifier.name} "
         f"({getattr(pipeline.classifier, 'backend', '?')})",
@@ -412,11 +495,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 pipeline,
                 thesis,
                 size,
-                budget_s=15.0 if args.quick else 75.0,
+                budget_s=(10.0 if args.quick else 45.0) * (1.0 if size == "640x480" else 0.6),
             )
             for size in CAMERAS
         },
-        "all_objects": bench_all_objects(frames, pipeline),
+        "all_objects": bench_all_objects(frames, pipeline, 10.0 if args.quick else 30.0),
     }
     local = results["localisation"]["stages_ms"]
     e2e = results["end_to_end"]["640x480"]
@@ -448,10 +531,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         / e2e["lcfusion_ms"]["classify"]["median"],
     }
     results["wall_s"] = time.perf_counter() - started
+    results["load_average_at_end"] = os.getloadavg()[0]
     print_table(results)
     print("ratios:", json.dumps({k: round(v, 3) for k, v in results["ratios"].items()}))
     print(f"wall time: {results['wall_s']:.1f} s")
     args.output.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    if args.markdown is not None:
+        args.markdown.write_text(markdown_table(results), encoding="utf-8")
     if args.json:
         print(json.dumps(headline))
     return 0

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
 
 from lcfusion.core.clustering import (
     ClusteringConfig,
@@ -18,7 +19,6 @@ from lcfusion.core.clustering import (
 )
 from lcfusion.core.types import Extrinsic
 from lcfusion.errors import ClusteringError
-from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
 
 
 def test_two_objects_become_two_clusters_nearest_first() -> None:

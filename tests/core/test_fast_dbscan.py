@@ -152,6 +152,23 @@ def test_thousands_of_random_scans_cluster_exactly_as_sklearn() -> None:
         )
 
 
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-1e6, 1e6),
+    st.floats(1e-4, 1e-2),
+    st.lists(st.tuples(st.integers(-40, 40), st.integers(-40, 40)), min_size=2, max_size=60),
+)
+def test_pairs_are_complete_far_from_the_origin_with_a_tiny_eps(
+    offset: float, eps: float, steps: list[tuple[int, int]]
+) -> None:
+    # Coordinates ~1e6 with eps ~1e-3: the grid's cell index and the sweep's window carry
+    # rounding errors that the margins must cover.
+    features = offset + np.asarray(steps, dtype=np.float64) * (eps / 3.0)
+    expected = _brute_pairs(features, eps)
+    for method in ("grid", "sweep"):
+        assert _as_set(*neighbour_pairs(features, eps, method)) == expected, method  # type: ignore[arg-type]
+
+
 def test_border_point_goes_to_the_first_cluster_that_reaches_it() -> None:
     # Two dense groups; the point at x = 1.0 is within eps of a core point of each group but
     # is not core itself. scikit-learn numbers the clusters by their lowest core index and

@@ -6,12 +6,12 @@ import math
 
 import pytest
 from pydantic import ValidationError
+from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
 
 from lcfusion.core.clustering import localise
 from lcfusion.core.proposals import ProposalConfig, floor_row, propose_boxes
 from lcfusion.core.types import Cluster
 from lcfusion.errors import ProposalError
-from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
 
 HALF_SPAN_PX = 500.0 * math.tan(math.radians(5))
 

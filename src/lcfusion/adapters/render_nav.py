@@ -87,8 +87,14 @@ def plot_paths(
     if goal is not None:
         _draw_pose(ax, goal, "black", "goal")
     for k, stop in enumerate(stops):
-        ax.plot([stop.x_m], [stop.y_m], marker="s", color="tab:orange", ms=7,
-                label="stop" if k == 0 else None)
+        ax.plot(
+            [stop.x_m],
+            [stop.y_m],
+            marker="s",
+            color="tab:orange",
+            ms=7,
+            label="stop" if k == 0 else None,
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -116,8 +122,9 @@ def plot_mission(
     plt = _pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     written = [
-        plot_paths(out_dir / "path.png", world, {"robot": samples}, start, goal, stops,
-                   title="Path")
+        plot_paths(
+            out_dir / "path.png", world, {"robot": samples}, start, goal, stops, title="Path"
+        )
     ]
     cols = trajectory_arrays(samples)
     t = cols["t_s"]
@@ -125,8 +132,16 @@ def plot_mission(
 
     def shade(ax: Any) -> None:
         if dwell.any():
-            ax.fill_between(t, 0, 1, where=dwell, transform=ax.get_xaxis_transform(),
-                            color="tab:orange", alpha=0.2, label="dwell")
+            ax.fill_between(
+                t,
+                0,
+                1,
+                where=dwell,
+                transform=ax.get_xaxis_transform(),
+                color="tab:orange",
+                alpha=0.2,
+                label="dwell",
+            )
 
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
     for ax, key, label, target in zip(

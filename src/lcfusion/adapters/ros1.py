@@ -706,21 +706,28 @@ class RosSensorSource:
         with self._cond:
             return self._camera
 
-    def wait_for_camera(self, timeout_s: float | None = None) -> CameraModel:
+    def wait_for_camera(self, timeout_s: float | None = None) -> CameraModel | None:
         """Block until a ``camera_info`` arrived; returns its camera model.
+
+        Returns ``None`` when :meth:`request_stop` or :meth:`close` ends the wait (checked
+        every ``settings.frame_timeout_s``).
 
         Raises:
             RosError: none arrived within ``timeout_s`` (default ``settings.wait_timeout_s``).
         """
         timeout = self._settings.wait_timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + timeout
         with self._cond:
-            if not self._cond.wait_for(lambda: self._camera is not None or self._closed, timeout):
-                msg_text = (
-                    f"no camera_info on {self._settings.topics.camera_info} within {timeout} s"
-                )
-                raise RosError(msg_text)
-            if self._camera is None:
-                raise RosError("the sensor source was closed while waiting for camera_info")
+            while self._camera is None:
+                if self._closed or self._stop_requested:
+                    return None
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    msg_text = (
+                        f"no camera_info on {self._settings.topics.camera_info} within {timeout} s"
+                    )
+                    raise RosError(msg_text)
+                self._cond.wait(min(left, self._settings.frame_timeout_s))
             return self._camera
 
     def _count_error(self, err: Exception) -> None:
@@ -861,7 +868,9 @@ class RosSensorSource:
                     return frame
                 if self._mode == "scans" and self._newest is not None:
                     stale = self._newest
-                    extras = {**stale.extras, "stale": True}
+                    # The stale frame repeats the scan only: its pair was already delivered.
+                    extras = {k: v for k, v in stale.extras.items() if k != "pair"}
+                    extras["stale"] = True
                     odom = self._fresh_odom(stale.stamp_s, extras)
                     return SensorFrame(
                         stale.stamp_s,

@@ -12,7 +12,8 @@ output folder it writes:
 * ``report.md`` — one page: the pass/fail checks and every figure;
 * ``trajectory.csv`` — ``t_s,x_m,y_m,theta_rad,v_mps,omega_radps,mode`` per control step;
 * ``detections.jsonl`` — one :func:`~lcfusion.app.serialize.frame_record` per processed
-  camera frame, plus ``"pose": [x, y, theta]`` (odometry when it was taken);
+  camera frame, plus ``"image_stamp"`` and ``"pose": [x, y, theta]`` (odometry when it was
+  taken);
 * ``stops/stop_NN_<label>.png`` — the annotated image captured at each stop, and
   ``clusters/stop_NN.png`` — the top-down cluster view of that scan;
 * ``trajectory.png``, ``pose.png``, ``velocity.png`` — the thesis' Figs. 4.7, 4.9-4.11;
@@ -78,6 +79,7 @@ __all__ = [
     "DemoOptions",
     "DemoResult",
     "ObjectCheck",
+    "SimRecorder",
     "detector_config_for",
     "mission_config_for",
     "run_demo",
@@ -120,7 +122,7 @@ class DemoOptions:
     video: bool = True
     bag_path: Path | None = None
     progress: bool = True
-    parallel: bool = True
+    parallel: bool = False
 
 
 @dataclass(frozen=True)
@@ -169,8 +171,8 @@ def detector_config_for(scenario: Scenario, model: str = "efficientnet_lite0") -
     """The detector settings the demo uses for ``scenario`` (also written beside a sim bag).
 
     Closest object in view, cumulative voting over three floor-anchored boxes of metric
-    height; no label filter (the mission applies the interest rule, and the report scores
-    every detection).
+    height; no label filter (the mission applies the interest rule, and every detection is
+    logged).
     """
     proposals = ProposalConfig(
         heights=_BOX_HEIGHTS_M, height_unit="m", laser_height_m=scenario.laser.height_m
@@ -265,8 +267,13 @@ class _CameraFrame:
     result: FrameResult | None = None
 
 
-class _Run:
-    """The recording around one mission: detector, source wrapper, captures, video, logs.
+class SimRecorder:
+    """The recording around a simulated mission: detector, source wrapper, captures, video, logs.
+
+    It is the mission's :class:`~lcfusion.core.ports.SensorSource` (:meth:`read` passes the
+    simulator's frames on, recording them), its detector (:meth:`detect`), its capture
+    callback (:meth:`capture`) and its step observer (:meth:`on_step`); :meth:`close` finishes
+    every file. Several missions may run through one recorder (legs of one run).
 
     With ``parallel`` the pipeline runs on a worker thread (the classifier gets its own core):
     the detections of camera frame k reach the mission when it hands over frame k + 1, one
@@ -280,7 +287,7 @@ class _Run:
         sim: MujocoSimulator,
         pipeline: DetectionPipeline,
         options: DemoOptions,
-        on_frame: Callable[[UInt8Image], None] | None,
+        on_frame: Callable[[UInt8Image], None] | None = None,
     ) -> None:
         self.scenario = scenario
         self.sim = sim
@@ -345,7 +352,11 @@ class _Run:
         self._in_flight = (entry, self._pool.submit(self.pipeline.detect, frame.scan, frame.image))
         if previous is None:
             return []
-        return self._finish(previous[0], previous[1].result())
+        detections = self._finish(previous[0], previous[1].result())
+        # A result older than one camera period (the mission dwelt in between) is logged but
+        # not acted on: the robot has moved on since that frame.
+        late_s = frame.stamp_s - previous[0].frame.stamp_s
+        return detections if late_s <= 1.5 / self.scenario.camera.rate_hz else []
 
     def _finish(self, entry: _CameraFrame, result: FrameResult) -> list[Detection]:
         entry.result, entry.done = result, True
@@ -539,7 +550,9 @@ def _report_json(mission: MissionResult, wall_s: float) -> dict[str, object]:
     }
 
 
-def _write_figures(out: Path, scenario: Scenario, run: _Run, mission: MissionResult) -> list[str]:
+def _write_figures(
+    out: Path, scenario: Scenario, run: SimRecorder, mission: MissionResult
+) -> list[str]:
     samples = mission.trajectory
     columns = trajectory_arrays(samples)
     intervals = [(s.t_start, s.t_end) for s in mission.stops]
@@ -700,7 +713,7 @@ def run_demo(
         pipeline = DetectionPipeline(
             classifier, sim.camera_model, sim.extrinsic, detector_config.pipeline
         )
-        run = _Run(scenario, sim, pipeline, options, on_frame)
+        run = SimRecorder(scenario, sim, pipeline, options, on_frame)
         progress = _Progress(mission_config.timeout_s, run) if options.progress else None
         try:
             mission = run_mission(
@@ -768,7 +781,7 @@ def _write_bag_sidecar(bag: Path, scenario: Scenario, config: DetectorConfig) ->
 class _Progress:
     """A tqdm bar over sim time showing the mode, detections and stops."""
 
-    def __init__(self, total_s: float, run: _Run) -> None:
+    def __init__(self, total_s: float, run: SimRecorder) -> None:
         from tqdm import tqdm
 
         self._run = run
@@ -788,4 +801,10 @@ class _Progress:
             )
 
     def close(self) -> None:
+        # A mission that ends early (goal reached) completes the bar at its own end time.
+        last = self._run.last_sample
+        if last is not None:
+            self._bar.total = round(last.t_s, 1)
+            self._bar.n = self._bar.total
+            self._bar.refresh()
         self._bar.close()

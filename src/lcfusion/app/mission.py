@@ -184,6 +184,18 @@ class _Dwell:
     pose: Pose2D | None
     image: str | None
 
+    def record(self, t_end: float) -> StopRecord:
+        det = self.detection
+        return StopRecord(
+            det.label,
+            float(det.score),
+            self.t_start,
+            t_end,
+            float(det.distance_m),
+            self.pose,
+            self.image,
+        )
+
 
 def _object_position(pose: Pose2D, detection: DetectionLike) -> tuple[float, float]:
     bearing = float(getattr(detection, "bearing_rad", 0.0))
@@ -253,18 +265,14 @@ def run_mission(
     controller = NavigationController(config.controller)
     controller.set_goal(Pose2D(*config.goal))
     memory = _InterestMemory(config.interest)
-    period = config.controller.control_period_s
     start = clock.now()
     result = MissionResult(goal_reached=False, final_pose=None)
     dwell: _Dwell | None = None
     while True:
         now = clock.now()
-        if now - start > config.timeout_s:
-            result.end_reason = "timeout"
-            break
-        frame = source.read()
+        frame = source.read() if now - start <= config.timeout_s else None
         if frame is None:
-            result.end_reason = "source_ended"
+            result.end_reason = "timeout" if now - start > config.timeout_s else "source_ended"
             break
         pose = frame.pose
         result.final_pose = pose if pose is not None else result.final_pose
@@ -272,17 +280,7 @@ def run_mission(
         if isinstance(collisions, int):
             result.collisions = collisions
         if dwell is not None and now - dwell.t_start >= config.interest.dwell_s:
-            result.stops.append(
-                StopRecord(
-                    dwell.detection.label,
-                    float(dwell.detection.score),
-                    dwell.t_start,
-                    now,
-                    float(dwell.detection.distance_m),
-                    dwell.pose,
-                    dwell.image,
-                )
-            )
+            result.stops.append(dwell.record(now))
             dwell = None
             controller.pause()
         if dwell is None and detector is not None:
@@ -297,8 +295,7 @@ def run_mission(
         else:
             out = controller.step(now, frame.scan, pose, frame.stamp_s if pose else None)
             command, mode = out.twist, out.mode.value
-            if out.mode is Mode.GOAL_REACHED:
-                result.goal_reached = True
+            result.goal_reached = out.mode is Mode.GOAL_REACHED
         base.send(command)
         if pose is not None:
             sample = TrajectorySample(
@@ -316,7 +313,7 @@ def run_mission(
         if result.goal_reached:
             result.end_reason = "goal_reached"
             break
-        clock.sleep(period)
+        clock.sleep(config.controller.control_period_s)
     base.send(Twist())
     result.sim_seconds = clock.now() - start
     result.stalls = controller.stalls

@@ -250,8 +250,8 @@ def run_detect(
     sink: RosDetectionSink | None = None
     try:
         camera = source.wait_for_camera()
-        frame = source.read()
-        if frame is None:
+        frame = source.read() if camera is not None else None
+        if camera is None or frame is None:
             return summary
         sink = RosDetectionSink(settings, marker_frame=settings.laser_frame or frame.scan.frame_id)
         extrinsic = resolve_extrinsic(settings, frame.scan.frame_id, camera.frame_id)
@@ -366,8 +366,8 @@ def run_navigate(
     try:
         # Calibrate before the robot moves: camera_info, the first scan's frame, the extrinsic.
         camera = source.wait_for_camera()
-        first = source.read()
-        if first is None:
+        first = source.read() if camera is not None else None
+        if camera is None or first is None:
             return MissionResult(goal_reached=False, final_pose=None, end_reason="source_ended")
         extrinsic = resolve_extrinsic(settings, first.scan.frame_id, camera.frame_id)
         pipeline = build_pipeline(camera, extrinsic, config.detector, classifier)

@@ -143,28 +143,33 @@ def cluster_labels(features: FloatArray, config: ClusteringConfig) -> IntArray:
     return dbscan_labels(features, config.eps_m, config.min_samples, config.algorithm)
 
 
-def _segment_medians(
+def _segment_statistics(
     values: FloatArray, mask: BoolArray, segment: IntArray, n_segments: int
-) -> tuple[FloatArray, BoolArray]:
-    """Per segment, ``np.median`` of the ``values`` where ``mask``; and whether any was there.
+) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+    """Per segment, over the ``values`` where ``mask``: median, minimum, maximum, presence.
 
-    ``segment`` (non-decreasing) names each value's segment. One lexsort orders the values
-    within their segments; the median is the middle value, or the mean (a + b) / 2 of the two
-    middle ones, exactly as ``np.median`` computes it.
+    ``segment`` names each value's segment (0 … n_segments − 1). One lexsort orders the
+    values within their segments; the median is the middle value, or the mean (a + b) / 2 of
+    the two middle ones, exactly as ``np.median`` computes it. Entries of absent segments are
+    meaningless.
     """
     chosen = np.flatnonzero(mask)
     counts = np.bincount(segment[chosen], minlength=n_segments)
     present: BoolArray = counts > 0
     if chosen.size == 0:
-        return np.zeros(n_segments), present
+        nothing = np.zeros(n_segments)
+        return nothing, nothing, nothing, present
     kept = values[chosen]
     ordered = kept[np.lexsort((kept, segment[chosen]))]
     first = np.cumsum(counts) - counts
     last = ordered.size - 1
+    # Absent segments index first − 1 ≥ −1 or beyond the end: clipped, then ignored.
     low = ordered[np.minimum(first + (counts - 1) // 2, last)]
     high = ordered[np.minimum(first + counts // 2, last)]
     medians: FloatArray = (low + high) / 2
-    return medians, present
+    minima: FloatArray = ordered[np.minimum(first, last)]
+    maxima: FloatArray = ordered[np.minimum(first + counts - 1, last)]
+    return medians, minima, maxima, present
 
 
 def _extreme_bearings(
@@ -229,22 +234,25 @@ def summarise_clusters(
     if camera is not None:
         projection = project_points(np.asarray(points_camera_m), camera, convention)
         segment = np.cumsum(new) - 1
-        depth, has_depth = _segment_medians(
-            projection.depth_m[grouped], projection.in_front[grouped], segment, n_clusters
-        )
+        # Depth (over points in front), row and column (over points in the image) of every
+        # cluster in one pass: three blocks of segments.
+        front = projection.in_front[grouped]
         visible = projection.in_image[grouped]
         uv = projection.uv_px[grouped]
-        row, has_row = _segment_medians(uv[:, 1], visible, segment, n_clusters)
-        u_min = np.minimum.reduceat(np.where(visible, uv[:, 0], np.inf), starts)
-        u_max = np.maximum.reduceat(np.where(visible, uv[:, 0], -np.inf), starts)
-        depths = [
-            d if ok else None for d, ok in zip(depth.tolist(), has_depth.tolist(), strict=True)
-        ]
-        rows = [r if ok else None for r, ok in zip(row.tolist(), has_row.tolist(), strict=True)]
-        spans = [
-            (lo, hi) if ok else None
-            for lo, hi, ok in zip(u_min.tolist(), u_max.tolist(), has_row.tolist(), strict=True)
-        ]
+        medians, minima, maxima, present = _segment_statistics(
+            np.concatenate([projection.depth_m[grouped], uv[:, 1], uv[:, 0]]),
+            np.concatenate([front, visible, visible]),
+            np.concatenate([segment, segment + n_clusters, segment + 2 * n_clusters]),
+            3 * n_clusters,
+        )
+        median_list, present_list = medians.tolist(), present.tolist()
+        u_min, u_max = minima[2 * n_clusters :].tolist(), maxima[2 * n_clusters :].tolist()
+        for index in range(n_clusters):
+            if present_list[index]:
+                depths[index] = median_list[index]
+            if present_list[n_clusters + index]:
+                rows[index] = median_list[n_clusters + index]
+                spans[index] = (u_min[index], u_max[index])
     nearest_list, first_list = nearest.tolist(), bearing_first.tolist()
     last_list, width_list = bearing_last.tolist(), widths.tolist()
     start_list, end_list = starts.tolist(), ends.tolist()

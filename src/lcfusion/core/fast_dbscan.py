@@ -147,7 +147,10 @@ def neighbour_pairs(
     Raises:
         ClusteringError: for eps ≤ 0, a shape other than (N, D) or non-finite features.
     """
-    x = _check(features, eps)
+    return _pairs(_check(features, eps), eps, method)
+
+
+def _pairs(x: FloatArray, eps: float, method: str) -> tuple[IntArray, IntArray]:
     if x.shape[0] < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
@@ -208,7 +211,7 @@ def fast_dbscan_labels(features: FloatArray, eps: float, min_samples: int) -> In
     x = _check(features, eps)
     n = x.shape[0]
     labels = np.full(n, -1, dtype=np.int64)
-    i, j = neighbour_pairs(x, eps)
+    i, j = _pairs(x, eps, "auto")
     both_ends = np.concatenate([i, j])
     # A point's neighbourhood counts itself, as scikit-learn's does.
     core = np.bincount(both_ends, minlength=n) >= min_samples - 1

@@ -148,6 +148,17 @@ def distortion_valid_radius(camera: CameraModel) -> float:
     return _valid_radius_cached(camera.distortion_model, coefficients)
 
 
+@lru_cache(maxsize=64)
+def _pinhole_constants(camera: CameraModel) -> tuple[tuple[float, ...], tuple[float, ...] | None]:
+    """(fx, fy, cx, cy) and the 8 distortion coefficients (``None`` when all zero).
+
+    Cached per camera object (cameras are immutable and hash by identity).
+    """
+    k = [float(c) for c in camera.distortion] + [0.0] * (8 - camera.distortion.size)
+    intrinsics = (camera.fx, camera.fy, camera.cx, camera.cy)
+    return intrinsics, (tuple(k) if any(k) else None)
+
+
 def _distort_pinhole(points_m: FloatArray, camera: CameraModel) -> FloatArray:
     """OpenCV's ``projectPoints`` (zero rvec/tvec, up to 8 coefficients) in numpy, pixels.
 
@@ -155,13 +166,12 @@ def _distort_pinhole(points_m: FloatArray, camera: CameraModel) -> FloatArray:
     polynomials, then xd·fx + cx), so the pixels are bit-for-bit those of ``cv2.projectPoints``
     (tested) at a fraction of its per-call cost.
     """
-    k = np.zeros(8)
-    k[: camera.distortion.size] = camera.distortion
+    (fx, fy, cx, cy), k = _pinhole_constants(camera)
     inverse_z = 1.0 / points_m[:, 2]
     x = points_m[:, 0] * inverse_z
     y = points_m[:, 1] * inverse_z
     uv = np.empty((points_m.shape[0], 2))
-    if np.any(k):
+    if k is not None:
         r2 = x * x + y * y
         r4 = r2 * r2
         r6 = r4 * r2
@@ -172,8 +182,8 @@ def _distort_pinhole(points_m: FloatArray, camera: CameraModel) -> FloatArray:
             x * cdist * icdist2 + k[2] * a1 + k[3] * (r2 + 2 * x * x),
             y * cdist * icdist2 + k[2] * (r2 + 2 * y * y) + k[3] * a1,
         )
-    uv[:, 0] = x * camera.fx + camera.cx
-    uv[:, 1] = y * camera.fy + camera.cy
+    uv[:, 0] = x * fx + cx
+    uv[:, 1] = y * fy + cy
     return uv
 
 

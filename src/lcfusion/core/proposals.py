@@ -24,7 +24,6 @@ import itertools
 import math
 from typing import Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from lcfusion.core.geometry import laser_to_camera, project_points
@@ -136,12 +135,13 @@ def propose_boxes(
         tops = [centre_row - h / 2 for h in heights_px]
         bottoms = [centre_row + h / 2 for h in heights_px]
 
-    x0 = int(np.clip(math.floor(left + 0.5), 0, camera.width_px))
-    x1 = int(np.clip(math.ceil(right + 0.5), 0, camera.width_px))
+    # Python min/max, not np.clip: a numpy call per scalar costs more than the rest here.
+    x0 = min(max(math.floor(left + 0.5), 0), camera.width_px)
+    x1 = min(max(math.ceil(right + 0.5), 0), camera.width_px)
     boxes: list[BoxProposal] = []
     for index, (top, low) in enumerate(zip(tops, bottoms, strict=True)):
-        y0 = int(np.clip(math.floor(top + 0.5), 0, camera.height_px))
-        y1 = int(np.clip(math.ceil(low + 0.5), 0, camera.height_px))
+        y0 = min(max(math.floor(top + 0.5), 0), camera.height_px)
+        y1 = min(max(math.ceil(low + 0.5), 0), camera.height_px)
         if x1 > x0 and y1 > y0:
             boxes.append(BoxProposal(x0, y0, x1, y1, cluster_label=cluster.label, index=index))
     return boxes

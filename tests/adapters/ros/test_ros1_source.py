@@ -12,6 +12,7 @@ from ros_helpers import WORLD_SCRIPT, Process, wait_until
 
 from lcfusion.adapters.ros1 import RosSensorSource, RosSettings, RosTopics, lookup_extrinsic
 from lcfusion.core.types import SensorFrame
+from lcfusion.errors import RosError
 
 pytestmark = pytest.mark.ros
 
@@ -45,6 +46,7 @@ def test_pairs_mode_delivers_synchronised_scan_and_image_frames(
     world = _world(spawn, *(["--compressed"] if compressed else []))
     try:
         camera = source.wait_for_camera(timeout_s=10.0)
+        assert camera is not None
         assert (camera.width_px, camera.height_px) == (320, 240)
         frames = _read(source, 3)
     finally:
@@ -75,10 +77,20 @@ def test_scans_mode_delivers_every_scan_and_goes_stale_when_scans_stop(
         assert np.median(gaps) == pytest.approx(1 / 30, abs=0.01)
         wait_until(lambda: _has_pair(source), 5.0, "a scan frame carrying a synchronised pair")
         world.send("stop scan")
-        wait_until(lambda: bool(source.read().extras.get("stale")), 5.0, "a stale frame")
+        wait_until(lambda: _is_stale(source), 5.0, "a stale frame")
     finally:
         source.close()
     assert source.read() is None
+
+
+def _is_stale(source: RosSensorSource) -> bool:
+    frame = source.read()
+    assert frame is not None
+    if not frame.extras.get("stale"):
+        return False
+    assert "pair" not in frame.extras
+    assert frame.image is None
+    return True
 
 
 def _has_pair(source: RosSensorSource) -> bool:
@@ -101,3 +113,18 @@ def test_extrinsic_from_tf_is_the_world_laser_to_camera_transform(
     np.testing.assert_allclose(
         extrinsic.laser_to_camera.apply(np.array([[2.0, 0.0, 0.0]])), [[0.0, 0.3, 2.0]], atol=1e-9
     )
+
+
+def test_waiting_for_camera_info_times_out_or_ends_on_stop(rospy_node: Any) -> None:
+    settings = RosSettings(topics=RosTopics(camera_info="/nobody/camera_info"))
+    source = RosSensorSource(settings, mode="pairs")
+    try:
+        with pytest.raises(RosError, match=r"no camera_info on /nobody/camera_info within 0.2 s"):
+            source.wait_for_camera(timeout_s=0.2)
+        source.request_stop()
+        started = time.monotonic()
+        assert source.wait_for_camera(timeout_s=10.0) is None
+        assert time.monotonic() - started < 1.0
+        assert source.read() is None
+    finally:
+        source.close()

@@ -6,6 +6,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
+from tests.sim_support import require_mujoco, require_rendering
 
 from lcfusion.adapters.sim.scenario import Scenario, parse_scenario
 
@@ -38,21 +39,13 @@ def empty_room() -> Callable[..., Scenario]:
 @pytest.fixture(scope="session")
 def mujoco_module() -> Any:
     """The mujoco module, or a skip when it is not installed."""
-    from lcfusion.adapters.sim.simulator import import_mujoco
-
-    pytest.importorskip("mujoco", reason="MuJoCo is not installed (pip install 'lcfusion[sim]')")
-    return import_mujoco()
+    return require_mujoco()
 
 
 @pytest.fixture(scope="session")
-def can_render(mujoco_module: Any) -> None:
+def can_render() -> None:
     """Skip when no headless OpenGL context (EGL or OSMesa) can be created."""
-    model = mujoco_module.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
-    try:
-        renderer = mujoco_module.Renderer(model, 8, 8)
-    except Exception as err:  # the GL backends raise assorted error types
-        pytest.skip(f"no headless OpenGL for MuJoCo ({type(err).__name__}: {err})")
-    renderer.close()
+    require_rendering()
 
 
 @pytest.fixture

@@ -102,14 +102,25 @@ def test_start_overlapping_an_obstacle_is_rejected() -> None:
         parse_scenario(_minimal(obstacles=[near]))
 
 
-def test_start_overlapping_a_cylinder_object_is_rejected() -> None:
+def test_start_overlapping_an_object_is_rejected() -> None:
     obj = {
         "label": "cup",
         "position_m": [0.0, 0.4],
         "texture": {"skimage": "coffee"},
-        "geometry": {"shape": "cylinder", "radius_m": 0.2, "height_m": 0.5},
+        "geometry": {"shape": "box", "size_m": [0.3, 0.3, 0.5]},
     }
     with pytest.raises(ScenarioError, match=r"robot\.start: .*overlaps objects\.0"):
+        parse_scenario(_minimal(objects=[obj]))
+
+
+def test_a_photo_on_a_cylinder_is_rejected() -> None:
+    obj = {
+        "label": "cup",
+        "position_m": [2.0, 2.0],
+        "texture": {"skimage": "coffee"},
+        "geometry": {"shape": "cylinder", "radius_m": 0.2, "height_m": 0.5},
+    }
+    with pytest.raises(ScenarioError, match=r"objects\.0: .*photos go on the side faces of a box"):
         parse_scenario(_minimal(objects=[obj]))
 
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import pytest
 
@@ -116,3 +118,53 @@ def test_camera_model_projects_a_box_corner_onto_its_rendered_pixel(
     offsets = {(1.5, 1.5): True, (-1.5, -1.5): False, (-1.5, 1.5): False, (1.5, -1.5): False}
     for (du, dv), inside in offsets.items():
         assert mask[round(v + dv), round(u + du)] == inside, (du, dv)
+
+
+@pytest.mark.usefixtures("can_render")
+@pytest.mark.parametrize("side_deg", [0.0, 90.0, 180.0, 270.0])
+def test_a_photo_looks_upright_and_unmirrored_from_every_side(
+    empty_room: Callable[..., Scenario],
+    make_sim: Callable[..., Any],
+    tmp_path: Path,
+    side_deg: float,
+) -> None:
+    # Quadrants: red top-left, green top-right, blue bottom-left, white bottom-right.
+    photo = np.zeros((200, 200, 3), dtype=np.uint8)
+    photo[:100, :100] = (255, 0, 0)
+    photo[:100, 100:] = (0, 255, 0)
+    photo[100:, :100] = (0, 0, 255)
+    photo[100:, 100:] = (255, 255, 255)
+    cv2.imwrite(str(tmp_path / "quadrants.png"), cv2.cvtColor(photo, cv2.COLOR_RGB2BGR))
+    # The robot stands 2.1 m from the box centre on the given side, facing it; the box is
+    # taller than the camera is high, so every quadrant is in view.
+    side = math.radians(side_deg)
+    start = {"x_m": 2.1 * math.cos(side), "y_m": 2.1 * math.sin(side), "theta_deg": side_deg + 180}
+    obj = {
+        "label": "quadrants",
+        "position_m": [0.0, 0.0],
+        "texture": {"file": str(tmp_path / "quadrants.png")},
+        "geometry": {"shape": "box", "size_m": [0.6, 0.6, 1.2]},
+        "color": [0.0, 0.0, 0.0],
+    }
+    scenario = empty_room(
+        room={"x_min_m": -2.5, "x_max_m": 2.5, "y_min_m": -2.5, "y_max_m": 2.5},
+        objects=[obj],
+        robot={"start": start},
+        camera={"width_px": 320, "height_px": 240, "pitch_down_deg": 0.0},
+        mission={"goal": {"x_m": 2.0, "y_m": 2.0}},
+    )
+    image = make_sim(scenario).render().astype(np.int64)
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    masks = {
+        "red": (r > 100) & (g < 60) & (b < 60),
+        "green": (g > 100) & (r < 60) & (b < 60),
+        "blue": (b > 100) & (r < 60) & (g < 60),
+    }
+    centres = {}
+    for name, mask in masks.items():
+        rows, cols = np.nonzero(mask)
+        assert rows.size > 100, name
+        centres[name] = (cols.mean(), rows.mean())
+    assert centres["red"][0] < centres["green"][0] - 20  # red left of green: not mirrored
+    assert centres["red"][1] < centres["blue"][1] - 20  # red above blue: upright
+    assert abs(centres["red"][0] - centres["blue"][0]) < 10

@@ -161,8 +161,13 @@ def run_barn_episode(
         if record:
             samples.append(
                 TrajectorySample(
-                    sim.now(), pose.x_m, pose.y_m, pose.theta_rad,
-                    out.twist.linear_mps, out.twist.angular_radps, out.mode.value,
+                    sim.now(),
+                    pose.x_m,
+                    pose.y_m,
+                    pose.theta_rad,
+                    out.twist.linear_mps,
+                    out.twist.angular_radps,
+                    out.mode.value,
                 )
             )
         sim.sleep(period)

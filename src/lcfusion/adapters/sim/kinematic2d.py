@@ -26,10 +26,11 @@ from lcfusion.core.navigation.kinematics import (
     clip_to_velocity_limits,
     integrate_pose,
 )
-from lcfusion.core.types import FloatArray, LaserScan, Pose2D, SensorFrame, Twist
+from lcfusion.core.types import FloatArray, IntArray, LaserScan, Pose2D, SensorFrame, Twist
 from lcfusion.errors import SimulationError
 
 __all__ = [
+    "CONTACT_RELEASE_M",
     "Kinematic2DSim",
     "LabelledObject",
     "LaserSpec",
@@ -37,6 +38,9 @@ __all__ = [
     "SimDetection",
     "World2D",
 ]
+
+#: A contact ends once the robot's disc is this far clear of every obstacle, metres.
+CONTACT_RELEASE_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -94,7 +98,7 @@ class World2D:
     ) -> World2D:
         """Build from circles ``(x, y, r)``, boxes ``(cx, cy, width, height, yaw_rad)``
         and walls ``(x0, y0, x1, y1)``, metres."""
-        segments = [np.asarray(walls, dtype=np.float64).reshape(-1, 4)]
+        segments: list[FloatArray] = [np.asarray(walls, dtype=np.float64).reshape(-1, 4)]
         segments += [_box_segments(*box) for box in boxes]
         return cls(
             np.asarray(circles, dtype=np.float64).reshape(-1, 3),
@@ -159,7 +163,7 @@ class World2D:
             o, self.circles_m, angle0_rad, increment_rad, n_beams, max_range_m
         )
         if self.segments_m.shape[0]:
-            angles = angle0_rad + increment_rad * np.arange(n_beams)
+            angles = np.asarray(angle0_rad + increment_rad * np.arange(n_beams), np.float64)
             walls = World2D(segments_m=self.segments_m)
             best = np.minimum(best, walls.cast_rays(o, angles, max_range_m))
         return np.where(best <= max_range_m, best, np.inf)
@@ -224,11 +228,11 @@ def _cast_circles_culled(
     half = np.where(inside, np.pi, np.arcsin(np.clip(r / np.maximum(dist, 1e-12), 0.0, 1.0)))
     low = np.arctan2(rel[:, 1], rel[:, 0]) - half - angle0_rad
     low = (low + np.pi) % (2.0 * np.pi) - np.pi
-    step = abs(increment_rad)
-    if increment_rad < 0.0:
+    if increment_rad <= 0.0:
         raise SimulationError(f"beam increment must be positive, got {increment_rad}")
-    pair_beam: list[FloatArray] = []
-    pair_circle: list[FloatArray] = []
+    step = increment_rad
+    pair_beam: list[IntArray] = []
+    pair_circle: list[IntArray] = []
     for shift in (0.0, 2.0 * np.pi):
         first = np.ceil((low + shift) / step).astype(np.int64)
         last = np.floor((low + shift + 2.0 * half) / step).astype(np.int64)
@@ -300,7 +304,7 @@ class Kinematic2DSim:
 
     Args:
         world: the obstacles.
-        start: initial pose, world frame.
+        start: initial pose, world frame; the origin facing +X by default.
         robot_radius_m: radius of the robot's disc, metres.
         laser: the laser's specification.
         limits: if given, commands are clipped to its velocity and wheel limits (the base's
@@ -313,8 +317,8 @@ class Kinematic2DSim:
     def __init__(
         self,
         world: World2D,
-        start: Pose2D = Pose2D(0.0, 0.0, 0.0),
-        robot_radius_m: float = 0.26,
+        start: Pose2D | None = None,
+        robot_radius_m: float = 0.30,
         laser: LaserSpec | None = None,
         limits: DiffDriveLimits | None = None,
         substep_s: float = 0.02,
@@ -331,6 +335,7 @@ class Kinematic2DSim:
         self.duration_s = duration_s
         self._rng = np.random.default_rng(seed)
         self._bearings = self.laser.bearings_rad()
+        start = start if start is not None else Pose2D(0.0, 0.0, 0.0)
         self._pose = start
         self._command = Twist()
         self._time_s = 0.0
@@ -355,7 +360,7 @@ class Kinematic2DSim:
 
     @property
     def in_contact(self) -> bool:
-        """Whether the last sub-step was blocked by a contact."""
+        """Whether a contact is going on (blocked, and not yet clear again)."""
         return self._in_contact
 
     def now(self) -> float:
@@ -372,7 +377,8 @@ class Kinematic2DSim:
         """Advance time by ``seconds``, moving the robot in sub-steps.
 
         A sub-step that would make the disc overlap an obstacle is not taken: the robot stays
-        put, its command is zeroed, and a new contact is counted.
+        put, its command is zeroed, and a contact is counted unless one is already going on
+        (a contact ends once the disc is ``CONTACT_RELEASE_M`` clear of every obstacle).
         """
         remaining = seconds
         while remaining > 1e-12:
@@ -385,7 +391,10 @@ class Kinematic2DSim:
                 self._in_contact = True
                 self._command = Twist()
             else:
-                self._in_contact = False
+                # a contact lasts until the disc is clearly free again, so pushing on against
+                # the same obstacle is one collision, not one per command
+                if clearance > self.robot_radius_m + CONTACT_RELEASE_M:
+                    self._in_contact = False
                 self._pose = nxt
             self._time_s += dt
             remaining -= dt

@@ -41,9 +41,11 @@ __all__ = [
     "RoomSpec",
     "Scenario",
     "TextureSpec",
+    "footprint_distance_m",
     "list_scenarios",
     "load_scenario",
     "parse_scenario",
+    "resolve_texture_path",
 ]
 
 #: The scenario ``lcfusion demo`` runs when none is named.
@@ -141,7 +143,11 @@ Shape = Annotated[BoxShape | CylinderShape, Field(discriminator="shape")]
 
 
 class ObstacleSpec(_Strict):
-    """Something the robot must avoid: a carton box, a bin, a pillar."""
+    """Something the robot must avoid: a carton box, a bin, a pillar.
+
+    ``position_m`` is the centre of its footprint (world frame), ``yaw_deg`` its rotation
+    about Z; ``texture`` (boxes only) prints a photo on its four side faces.
+    """
 
     name: str = ""
     position_m: tuple[float, float]
@@ -149,6 +155,13 @@ class ObstacleSpec(_Strict):
     geometry: Shape
     color: RGB = (0.72, 0.55, 0.35)
     texture: TextureSpec | None = None
+
+    @model_validator(mode="after")
+    def _texture_on_a_box(self) -> ObstacleSpec:
+        if self.texture is not None and not isinstance(self.geometry, BoxShape):
+            msg = "texture: photos go on the side faces of a box; this solid is a cylinder"
+            raise ValueError(msg)
+        return self
 
     @property
     def height_m(self) -> float:

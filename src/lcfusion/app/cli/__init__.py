@@ -26,6 +26,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "lcfusion.app.cli.export_onnx",
     "lcfusion.app.cli.detect",
     "lcfusion.app.cli.ros",
+    "lcfusion.app.cli.navigate",
     "lcfusion.app.cli.demo",
 )
 

@@ -35,9 +35,9 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--threads", type=int, default=1, help="classifier threads (1)")
     parser.add_argument(
-        "--serial",
+        "--parallel",
         action="store_true",
-        help="run the detector in the control loop instead of on a worker thread",
+        help="run the detector on a worker thread (its detections arrive one frame late)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -138,7 +138,7 @@ def demo_command(args: argparse.Namespace) -> int:
         threads=args.threads,
         video=not args.no_video,
         progress=not args.quiet,
-        parallel=not args.serial,
+        parallel=args.parallel,
     )
     result = run_demo(options, on_frame=_live_view(args.headless))
     _print_summary(result.report, result.passed, f"report in {args.out / 'report.md'}")
@@ -161,7 +161,7 @@ def record_sim_command(args: argparse.Namespace) -> int:
         threads=args.threads,
         bag_path=args.out,
         progress=not args.quiet,
-        parallel=not args.serial,
+        parallel=args.parallel,
     )
     result = run_demo(options)
     _print_summary(result.report, result.passed, f"bag {args.out}")

@@ -193,7 +193,7 @@ class EscapeConfig(BaseModel):
     k_angular: float = Field(default=2.0, gt=0.0)
     max_angular_radps: float = Field(default=1.5, gt=0.0)
     min_duration_s: float = Field(default=2.0, ge=0.0)
-    max_duration_s: float = Field(default=25.0, gt=0.0)
+    max_duration_s: float = Field(default=10.0, gt=0.0)
     leave_margin_m: float = Field(default=0.3, ge=0.0)
     leave_free_m: float = Field(default=1.5, gt=0.0)
 
@@ -204,7 +204,8 @@ class GuardConfig(BaseModel):
     Attributes:
         enabled: whether the guard runs.
         safety_distance_m: below this free arc length the robot stops and turns, metres.
-        margin_m: extra clearance added to the robot's radius for the sweep, metres.
+        margin_m: extra clearance added to the robot's radius for the sweep, metres (0: the
+            radius is already that of the disc around the footprint).
         horizon_m: length of arc checked, metres.
         turn_radps: turn rate while the guard holds the robot, rad/s.
         release_m: the guard lets go once the straight path ahead is free for
@@ -215,7 +216,7 @@ class GuardConfig(BaseModel):
 
     enabled: bool = True
     safety_distance_m: float = Field(default=0.1, ge=0.0)
-    margin_m: float = Field(default=0.03, ge=0.0)
+    margin_m: float = Field(default=0.0, ge=0.0)
     horizon_m: float = Field(default=1.5, gt=0.0)
     turn_radps: float = Field(default=0.8, gt=0.0)
     release_m: float = Field(default=0.2, ge=0.0)
@@ -251,6 +252,7 @@ class ControllerConfig(BaseModel):
         subtract_robot_radius=True,
         heading_scaling=True,
         gap_steering=True,
+        gap_block_weight=math.pi,
         attractive_cap=1.0,
         k_repulsive=0.05,
         influence_m=0.8,
@@ -269,7 +271,7 @@ class ControllerConfig(BaseModel):
 
     @classmethod
     def thesis(
-        cls, limits: DiffDriveLimits | None = None, robot_radius_m: float = 0.26
+        cls, limits: DiffDriveLimits | None = None, robot_radius_m: float = 0.30
     ) -> ControllerConfig:
         """The thesis' controller: 3-sector field, bare switch, no progress/escape/guard."""
         return cls(
@@ -280,8 +282,9 @@ class ControllerConfig(BaseModel):
                 subtract_robot_radius=False,
                 heading_scaling=False,
                 attractive_cap=None,
-                k_repulsive=0.5,
-                influence_m=1.0,
+                k_attractive=0.5,
+                k_repulsive=1.0,
+                influence_m=1.5,
             ),
             switch=SwitchConfig(hysteresis_m=0.0),
             p_control=PControlConfig(heading_scaling=False),
@@ -469,9 +472,14 @@ class NavigationController:
             force = self._force(scan, goal_robot, points, pose)
             command, mode = force_to_twist(force, cfg.potential), Mode.POTENTIAL
         if cfg.guard.enabled:
-            command, guarded = self._guard(points, command)
-            if guarded and mode is not Mode.ESCAPE:
-                mode = Mode.GUARD
+            # the guard checks what will really be sent: the ramped command, whose curvature
+            # differs from the wanted one's; its corrections brake harder than the ramp allows
+            ramped = self._ramp(command, dt)
+            safe, guarded = self._guard(points, ramped)
+            if guarded:
+                mode = mode if mode is Mode.ESCAPE else Mode.GUARD
+                return self._emit(safe, mode, dt, min_range, distance, force, ramp=False)
+            command = ramped
         return self._emit(command, mode, dt, min_range, distance, force)
 
     def _stale(self, now_s: float, scan: LaserScan, pose_stamp_s: float | None) -> bool:
@@ -502,16 +510,22 @@ class NavigationController:
         min_range: float,
         distance: float,
         force: FloatArray | None = None,
+        ramp: bool = True,
     ) -> ControlOutput:
         st = self._state
-        limits = self.config.limits
-        if dt > 0.0:
-            twist = limit_twist(command, clip_to_velocity_limits(st.previous, limits), dt, limits)
-        else:
-            twist = st.previous
+        twist = (
+            self._ramp(command, dt)
+            if ramp
+            else clip_to_velocity_limits(command, self.config.limits)
+        )
         st.previous = twist
         st.mode = mode
         return ControlOutput(twist, mode, min_range, distance, force)
+
+    def _ramp(self, command: Twist, dt: float) -> Twist:
+        limits = self.config.limits
+        previous = clip_to_velocity_limits(self._state.previous, limits)
+        return limit_twist(command, previous, dt, limits) if dt > 0.0 else previous
 
     def _stop(
         self, mode: Mode, min_range: float = math.inf, distance: float = math.nan
@@ -543,6 +557,7 @@ class NavigationController:
                 pot.gap_step_rad,
                 previous,
                 pot.gap_stickiness,
+                pot.gap_block_weight,
             )
         repulsion = repulsive_force(
             origin, obstacles, pot.k_repulsive, pot.influence_m, radius, pot.min_distance_m, weights
@@ -657,31 +672,45 @@ class NavigationController:
         return Twist(v, _clip(esc.k_angular * alpha, esc.max_angular_radps))
 
     def _guard(self, points: FloatArray, command: Twist) -> tuple[Twist, bool]:
+        """(safe command, whether the guard changed it)."""
         guard = self.config.guard
         st = self._state
         radius = self.config.potential.robot_radius_m + guard.margin_m
-        straight = arc_free_distance(points, Twist(1.0, 0.0), radius, guard.horizon_m)
         if st.guard_turn != 0.0:
+            straight = arc_free_distance(points, Twist(1.0, 0.0), radius, guard.horizon_m)
             if straight < guard.safety_distance_m + guard.release_m:
                 return Twist(0.0, st.guard_turn * guard.turn_radps), True
             st.guard_turn = 0.0
         if command.linear_mps <= 0.0:
             return command, False
-        free = arc_free_distance(points, command, radius, guard.horizon_m)
-        if free < guard.safety_distance_m:
-            if straight >= guard.safety_distance_m + guard.release_m:
-                return Twist(0.0, command.angular_radps), True
-            st.guard_turn = self._freer_side(points)
-            return Twist(0.0, st.guard_turn * guard.turn_radps), True
-        # the fastest speed from which the base can still brake before the safety distance
-        braking = math.sqrt(
-            2.0 * self.config.limits.max_linear_accel_mps2 * (free - guard.safety_distance_m)
+        # check the arc only as far as the robot needs to brake (plus the safety distance):
+        # a tight arc checked over the full horizon would be a circle blocked by anything
+        accel = self.config.limits.max_linear_accel_mps2
+        needed = min(
+            guard.horizon_m,
+            command.linear_mps**2 / (2.0 * accel) + guard.safety_distance_m + guard.release_m,
         )
+        free = arc_free_distance(points, command, radius, needed)
+        if free >= needed:
+            return command, False
+        if free < guard.safety_distance_m:
+            return self._turn_away(points, command, radius), True
+        # the fastest speed from which the base can still brake before the safety distance
+        braking = math.sqrt(2.0 * accel * (free - guard.safety_distance_m))
         if command.linear_mps > braking:
             # scale both components: the checked arc (the curvature) stays the same
             scale = braking / command.linear_mps
             return Twist(braking, command.angular_radps * scale), True
         return command, False
+
+    def _turn_away(self, points: FloatArray, command: Twist, radius: float) -> Twist:
+        """Stop; turn as commanded when straight ahead is free, else to the freer side."""
+        guard = self.config.guard
+        straight = arc_free_distance(points, Twist(1.0, 0.0), radius, guard.horizon_m)
+        if straight >= guard.safety_distance_m + guard.release_m:
+            return Twist(0.0, command.angular_radps)
+        self._state.guard_turn = self._freer_side(points)
+        return Twist(0.0, self._state.guard_turn * guard.turn_radps)
 
     @staticmethod
     def _freer_side(points: FloatArray) -> float:

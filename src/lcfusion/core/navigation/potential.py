@@ -71,7 +71,8 @@ class PotentialConfig(BaseModel):
         obstacle_model: see :class:`ObstacleModel`.
         n_sectors: sectors of the ``sectors`` model (the thesis uses 3).
         cluster_jump_m: gap between consecutive returns that starts a new cluster, metres.
-        robot_radius_m: radius of the robot's footprint disc, metres.
+        robot_radius_m: radius of the disc around the robot's footprint, metres (0.30: half
+            the diagonal of a Pioneer 3-DX, 0.455 × 0.381 m).
         subtract_robot_radius: measure d from the footprint's edge (clearance) rather than
             from the robot's centre; the thesis uses the raw range.
         min_distance_m: d is clamped to at least this, so the repulsion stays finite, metres.
@@ -89,17 +90,18 @@ class PotentialConfig(BaseModel):
         gap_lookahead_m: a heading is free when the disc can drive this far along it, m.
         gap_step_rad: spacing of the candidate headings, radians.
         gap_stickiness: weight of the change from the previous heading in the choice.
+        gap_block_weight: cost, in radians of heading error, of a heading blocked at once.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    k_attractive: float = Field(default=1.0, gt=0.0)
-    k_repulsive: float = Field(default=0.5, ge=0.0)
-    influence_m: float = Field(default=1.0, gt=0.0)
+    k_attractive: float = Field(default=0.5, gt=0.0)
+    k_repulsive: float = Field(default=1.0, ge=0.0)
+    influence_m: float = Field(default=1.5, gt=0.0)
     obstacle_model: ObstacleModel = ObstacleModel.SECTORS
     n_sectors: int = Field(default=3, ge=1)
     cluster_jump_m: float = Field(default=0.3, gt=0.0)
-    robot_radius_m: float = Field(default=0.26, ge=0.0)
+    robot_radius_m: float = Field(default=0.30, ge=0.0)
     subtract_robot_radius: bool = False
     min_distance_m: float = Field(default=0.02, gt=0.0)
     attractive_cap: float | None = Field(default=None, gt=0.0)
@@ -113,6 +115,7 @@ class PotentialConfig(BaseModel):
     gap_lookahead_m: float = Field(default=2.0, gt=0.0)
     gap_step_rad: float = Field(default=math.radians(4.0), gt=0.0)
     gap_stickiness: float = Field(default=0.5, ge=0.0)
+    gap_block_weight: float = Field(default=math.pi / 2.0, ge=0.0)
 
 
 def attractive_potential(position_m: FloatArray, goal_m: FloatArray, k_attractive: float) -> float:
@@ -331,7 +334,7 @@ def select_heading(
     """
     low, high = min(aperture_rad), max(aperture_rad)
     n = max(int((high - low) / step_rad) + 1, 1)
-    headings = np.linspace(low, high, n)
+    headings = np.asarray(np.linspace(low, high, n), dtype=np.float64)
     if low <= goal_bearing_rad <= high:
         headings = np.append(headings, goal_bearing_rad)
     near = np.hypot(points_m[:, 0], points_m[:, 1]) < lookahead_m + radius_m

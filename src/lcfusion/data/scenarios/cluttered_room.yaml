@@ -26,8 +26,8 @@ objects:
     texture: {skimage: coffee}
   - name: cat_box
     label: Egyptian cat
-    position_m: [4.4, 5.6]
-    yaw_deg: -20
+    position_m: [5.7, 4.7]
+    yaw_deg: -40
     geometry: {shape: box, size_m: [0.6, 0.6, 0.4]}
     texture: {skimage: chelsea}
 robot:

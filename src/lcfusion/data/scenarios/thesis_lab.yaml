@@ -48,6 +48,6 @@ camera:
   fovy_deg: 45
   rate_hz: 10
 mission:
-  goal: {x_m: 5.0, y_m: 5.2, theta_deg: 15.0, position_tolerance_m: 0.15, yaw_tolerance_deg: 5.0}
+  goal: {x_m: 5.0, y_m: 5.2, theta_deg: 15.0, position_tolerance_m: 0.1, yaw_tolerance_deg: 5.0}
   dwell_s: 10.0
   time_limit_s: 150.0

@@ -1,0 +1,75 @@
+"""``lcfusion navigate-2d``: the navigate-and-interact mission in the 2D kinematic simulator."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+__all__ = ["navigate_2d_command", "register"]
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``navigate-2d`` command."""
+    parser = subparsers.add_parser(
+        "navigate-2d",
+        help="drive to a goal in the 2D simulator, stopping at objects of interest",
+        description=(
+            "Run the potential-field mission in lcfusion's 2D kinematic simulator (the thesis' "
+            "proof-of-concept room unless --world is given) and write trajectory.csv, "
+            "path.png, pose_vs_time.png, velocity_vs_time.png, stop_<k>.png and summary.json."
+        ),
+    )
+    parser.add_argument(
+        "--goal",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "THETA_DEG"),
+        default=(5.0, 5.2, 15.0),
+        help="goal pose: metres, metres, degrees (default 5 5.2 15)",
+    )
+    parser.add_argument("--world", type=Path, help="world YAML (room, boxes, objects, start)")
+    parser.add_argument("--out", type=Path, default=Path("out/navigate"), help="output folder")
+    parser.add_argument("--controller", choices=("lcfusion", "thesis"), default="lcfusion")
+    parser.add_argument("--dwell", type=float, default=10.0, help="stop duration, s (10)")
+    parser.add_argument("--labels", nargs="*", default=(), help="labels of interest (all)")
+    parser.add_argument("--timeout", type=float, default=300.0, help="mission limit, s (300)")
+    parser.set_defaults(handler=navigate_2d_command)
+
+
+def navigate_2d_command(args: argparse.Namespace) -> int:
+    """Run the mission; exit code 0 when the goal was reached, 1 otherwise."""
+    from lcfusion.app.mission import InterestConfig
+    from lcfusion.app.navigate2d import load_world_spec, run_navigate_2d
+    from lcfusion.errors import ConfigError
+
+    if args.dwell < 0.0 or args.timeout <= 0.0:
+        raise ConfigError(f"need --dwell >= 0 and --timeout > 0, got {args.dwell}, {args.timeout}")
+    spec = load_world_spec(args.world) if args.world is not None else None
+    x, y, theta_deg = args.goal
+    result = run_navigate_2d(
+        args.out,
+        goal=(x, y, math.radians(theta_deg)),
+        spec=spec,
+        controller=args.controller,
+        interest=InterestConfig(labels=tuple(args.labels), dwell_s=args.dwell),
+        timeout_s=args.timeout,
+    )
+    pose = result.final_pose
+    where = (
+        "unknown"
+        if pose is None
+        else f"({pose.x_m:.2f}, {pose.y_m:.2f}, {math.degrees(pose.theta_rad):.1f}°)"
+    )
+    print(
+        f"{result.end_reason}: final pose {where} after {result.sim_seconds:.1f} s, "
+        f"{len(result.stops)} stop(s), {result.collisions} collision(s)"
+    )
+    for stop in result.stops:
+        print(
+            f"  stop: {stop.label} at {stop.distance_m:.2f} m, "
+            f"t {stop.t_start:.1f}-{stop.t_end:.1f} s"
+        )
+    print(f"wrote {args.out}")
+    return 0 if result.goal_reached else 1

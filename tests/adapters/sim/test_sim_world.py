@@ -1,0 +1,85 @@
+"""The MJCF world and the true extrinsic, checked without MuJoCo."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from lcfusion.adapters.sim.scenario import Scenario, load_scenario, parse_scenario
+from lcfusion.adapters.sim.world import (
+    CAMERA_NAME,
+    ROBOT_BODY,
+    build_world,
+    laser_to_camera_extrinsic,
+)
+from lcfusion.errors import ScenarioError
+
+
+def test_extrinsic_puts_the_camera_above_the_laser_looking_forward_and_down() -> None:
+    camera = load_scenario("thesis_lab").camera
+    transform = laser_to_camera_extrinsic(camera).laser_to_camera
+    pitch = math.radians(camera.pitch_down_deg)
+    # The optical axis (camera Z) seen from the laser frame: forward, tilted down by the pitch.
+    np.testing.assert_allclose(transform.rotation[2], [math.cos(pitch), 0.0, -math.sin(pitch)])
+    # Camera X (right) is the laser's −Y.
+    np.testing.assert_allclose(transform.rotation[0], [0.0, -1.0, 0.0])
+    # The camera centre maps to the optical origin.
+    centre = np.array([camera.offset_from_laser_m])
+    np.testing.assert_allclose(transform.apply(centre), [[0.0, 0.0, 0.0]], atol=1e-12)
+    assert (transform.source, transform.target) == ("laser", "camera_optical")
+
+
+def test_world_has_walls_solids_robot_and_a_photo_on_every_side_face() -> None:
+    scenario = load_scenario("thesis_lab")
+    world = build_world(scenario)
+    root = ET.fromstring(world.xml)
+    geoms = {g.get("name") for g in root.iter("geom")}
+    assert {"floor", "wall_north", "wall_south", "wall_east", "wall_west"} <= geoms
+    assert {f"obstacle_{i}" for i in range(len(scenario.obstacles))} <= geoms
+    assert "object_0" in geoms
+    (body,) = [b for b in root.iter("body") if b.get("name") == ROBOT_BODY]
+    assert body.find("freejoint") is not None
+    assert [c.get("name") for c in body.iter("camera")] == [CAMERA_NAME]
+    (texture,) = [t for t in root.iter("texture") if t.get("name") == "object_0"]
+    faces = ("right", "left", "up", "down", "front", "back")
+    assert all(texture.get(f"file{face}") in world.assets for face in faces)
+    assert all(data.startswith(b"\x89PNG") for data in world.assets.values())
+    quality = root.find("visual/quality")
+    assert quality is not None
+    assert quality.get("shadowsize") == "0"
+
+
+def _scenario_with_photo(folder: Path, filename: str) -> Scenario:
+    obj = {
+        "label": "thing",
+        "position_m": [2.0, 0.0],
+        "texture": {"file": filename},
+        "geometry": {"shape": "box", "size_m": [0.6, 0.6, 0.4]},
+    }
+    data = {"name": "t", "objects": [obj], "mission": {"goal": {"x_m": 3.0, "y_m": 3.0}}}
+    return parse_scenario(data, base_dir=folder)
+
+
+def test_a_photo_file_becomes_the_upright_texture_of_the_down_face(tmp_path: Path) -> None:
+    photo = np.zeros((60, 90, 3), dtype=np.uint8)
+    photo[:30] = (255, 0, 0)  # top half red, bottom half blue (RGB)
+    photo[30:] = (0, 0, 255)
+    cv2.imwrite(str(tmp_path / "photo.png"), cv2.cvtColor(photo, cv2.COLOR_RGB2BGR))
+    world = build_world(_scenario_with_photo(tmp_path, "photo.png"))
+    face = cv2.imdecode(np.frombuffer(world.assets["object_0_down.png"], np.uint8), 1)
+    rgb = cv2.cvtColor(face, cv2.COLOR_BGR2RGB)
+    assert rgb.shape == (512, 512, 3)
+    np.testing.assert_array_equal(rgb[10, 256], [255, 0, 0])
+    np.testing.assert_array_equal(rgb[500, 256], [0, 0, 255])
+
+
+def test_an_unreadable_photo_file_is_a_scenario_error(tmp_path: Path) -> None:
+    (tmp_path / "broken.png").write_bytes(b"not an image")
+    scenario = _scenario_with_photo(tmp_path, "broken.png")
+    with pytest.raises(ScenarioError, match=r"broken\.png is not a readable image"):
+        build_world(scenario)
