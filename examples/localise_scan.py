@@ -35,10 +35,12 @@ def main() -> None:
     clusters = localise(make_scan(), extrinsic, camera)
     for cluster in clusters:
         span = cluster.pixel_span_u
+        pixels = "out of view" if span is None else f"{span[0]:.0f}-{span[1]:.0f}"
         print(
-            f"cluster {cluster.label}: {cluster.n_points:3d} points, nearest {cluster.nearest_m:.2f} m, "
-            f"bearing {math.degrees(cluster.bearing_rad):+6.1f} deg, width {cluster.width_m:.2f} m, "
-            f"pixels {'out of view' if span is None else f'{span[0]:.0f}-{span[1]:.0f}'}"
+            f"cluster {cluster.label}: {cluster.n_points:3d} points,"
+            f" nearest {cluster.nearest_m:.2f} m,"
+            f" bearing {math.degrees(cluster.bearing_rad):+6.1f} deg,"
+            f" width {cluster.width_m:.2f} m, pixels {pixels}"
         )
     (closest,) = select_clusters(clusters, "closest")
     for box in propose_boxes(closest, camera, extrinsic):

@@ -46,7 +46,8 @@ def test_scan_to_points_drops_nan_inf_and_out_of_range_beams() -> None:
 def test_optical_projection_matches_pinhole_by_hand() -> None:
     projection = project_points(np.array([[0.5, -0.25, 2.0]]), CAMERA)
     np.testing.assert_allclose(projection.uv_px, [[300 + 500 * 0.25, 250 - 510 * 0.125]])
-    assert projection.in_front.all() and projection.in_image.all()
+    assert projection.in_front.all()
+    assert projection.in_image.all()
     assert projection.depth_m[0] == 2.0
 
 
@@ -136,4 +137,5 @@ def test_points_inside_the_view_frustum_project_inside_the_image(
     projection = project_points(points, camera, convention)  # type: ignore[arg-type]
     assert projection.in_image.all()
     u, v = projection.uv_px[0]
-    assert 0 <= u < 640 and 0 <= v < 480
+    assert 0 <= u < 640
+    assert 0 <= v < 480

@@ -94,6 +94,7 @@ def test_a_recorded_sim_bag_reproduces_the_demo_detections(tmp_path: Path) -> No
     from lcfusion.adapters.rosbag import BagReader
     from lcfusion.adapters.sim import load_scenario
     from lcfusion.app.bag_run import BagRunOptions, pipeline_detector_factory, run_bag
+    from lcfusion.app.config import load_detector_config
     from lcfusion.app.demo import detector_config_for
 
     bag = tmp_path / "run.bag"
@@ -113,9 +114,8 @@ def test_a_recorded_sim_bag_reproduces_the_demo_detections(tmp_path: Path) -> No
     assert counts["/scan"] > counts["/camera/image_raw"] > 0
     assert counts["/camera/camera_info"] == counts["/camera/image_raw"]
     assert counts["/odom"] == counts["/tf"] == counts["/scan"]
-    assert (tmp_path / "run.bag.detector.yaml").is_file()
-
     config = detector_config_for(load_scenario(SHORT_LAB))
+    assert load_detector_config(tmp_path / "run.bag.detector.yaml") == config
     replay = tmp_path / "replay"
     run_bag(
         bag, BagRunOptions(out_dir=replay, write_frames=False), pipeline_detector_factory(config)
@@ -146,3 +146,29 @@ def test_a_bad_scenario_is_a_one_line_error_naming_the_field(
     err = capsys.readouterr().err
     assert err.startswith("error: obstacles.0.size: unknown key")
     assert "Traceback" not in err
+
+
+def test_demo_list_prints_the_bundled_scenarios(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--list"]) == 0
+    assert capsys.readouterr().out.split() == ["cluttered_room", "corridor", "thesis_lab"]
+
+
+def test_without_a_display_the_demo_falls_back_to_headless(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from lcfusion.app.cli.demo import _live_view
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert _live_view(headless=True) is None
+    assert _live_view(headless=False) is None
+    assert "running headless" in capsys.readouterr().err
+
+
+def test_record_sim_refuses_to_overwrite_a_bag(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = tmp_path / "run.bag"
+    bag.write_bytes(b"")
+    assert main(["record-sim", str(SHORT_LAB), "--out", str(bag), "--quiet"]) == 2
+    assert "does not overwrite bags" in capsys.readouterr().err

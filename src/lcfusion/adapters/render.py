@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -12,15 +13,22 @@ from lcfusion.core.types import Cluster, Detection, FloatArray, LaserScan, UInt8
 __all__ = ["annotate_detections", "draw_scan_overlay", "plot_scan_topdown", "range_colours"]
 
 
-def range_colours(ranges_m: FloatArray, near_m: float, far_m: float) -> UInt8Image:
-    """(N, 3) RGB uint8 colours of ranges on OpenCV's *turbo* map: blue near, red far."""
+@lru_cache(maxsize=1)
+def _turbo_rgb() -> UInt8Image:
+    """OpenCV's 256-entry *turbo* colour map as RGB (building it costs ~20 ms, so it is cached)."""
     import cv2
 
+    bgr = cv2.applyColorMap(np.arange(256, dtype=np.uint8).reshape(-1, 1), cv2.COLORMAP_TURBO)
+    lut: UInt8Image = np.ascontiguousarray(bgr.reshape(-1, 3)[:, ::-1])
+    lut.setflags(write=False)
+    return lut
+
+
+def range_colours(ranges_m: FloatArray, near_m: float, far_m: float) -> UInt8Image:
+    """(N, 3) RGB uint8 colours of ranges on OpenCV's *turbo* map: blue near, red far."""
     span = max(far_m - near_m, 1e-9)
     levels = np.clip((np.asarray(ranges_m, dtype=np.float64) - near_m) / span, 0.0, 1.0)
-    lut_input = np.round(levels * 255.0).astype(np.uint8).reshape(-1, 1)
-    bgr = cv2.applyColorMap(lut_input, cv2.COLORMAP_TURBO).reshape(-1, 3)
-    result: UInt8Image = np.ascontiguousarray(bgr[:, ::-1])
+    result: UInt8Image = _turbo_rgb()[np.round(levels * 255.0).astype(np.intp)]
     return result
 
 

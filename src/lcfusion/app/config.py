@@ -39,6 +39,7 @@ __all__ = [
     "DetectorConfig",
     "ModelConfig",
     "describe_validation_error",
+    "detector_config_with_overrides",
     "load_config",
     "load_detector_config",
     "parse_config",
@@ -126,3 +127,25 @@ def load_config(path: str | Path, schema: type[SchemaT]) -> SchemaT:
 def load_detector_config(path: str | Path) -> DetectorConfig:
     """Load a detector settings file (see the module docstring for its keys)."""
     return load_config(path, DetectorConfig)
+
+
+def detector_config_with_overrides(
+    path: str | Path | None,
+    model: Mapping[str, object | None] | None = None,
+    pipeline: Mapping[str, object | None] | None = None,
+    source: str = "command-line options",
+) -> DetectorConfig:
+    """A settings file (or the defaults), then every override that is not ``None``.
+
+    ``model`` and ``pipeline`` map :class:`ModelConfig` / ``PipelineConfig`` field names to
+    values; ``None`` means "not given", so a file's setting stays. This is how the CLI commands
+    (``detect``, ``detect-bag``) layer their options over ``--config``.
+
+    Raises:
+        ConfigError: the file is unreadable or a merged value is invalid (the field is named).
+    """
+    base = load_detector_config(path) if path is not None else DetectorConfig()
+    data = base.model_dump()
+    data["model"].update({k: v for k, v in (model or {}).items() if v is not None})
+    data["pipeline"].update({k: v for k, v in (pipeline or {}).items() if v is not None})
+    return parse_config(data, DetectorConfig, source)

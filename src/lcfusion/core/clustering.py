@@ -31,7 +31,6 @@ from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from sklearn.cluster import DBSCAN
 
 from lcfusion.core.fast_dbscan import breakpoint_labels, fast_dbscan_labels
 from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
@@ -125,6 +124,9 @@ def dbscan_labels(
         return np.zeros(0, dtype=np.int64)
     if not np.all(np.isfinite(x)):
         raise ClusteringError("features contain NaN or inf; drop invalid beams first")
+    # Imported here: scikit-learn costs ~1 s to import and the default backend does not need it.
+    from sklearn.cluster import DBSCAN
+
     model = DBSCAN(eps=eps, min_samples=min_samples, algorithm=algorithm)
     labels: IntArray = model.fit_predict(x).astype(np.int64)
     return labels

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gzip
+import itertools
 import math
 from pathlib import Path
 
@@ -27,7 +28,7 @@ def _to_map(record: CarmenScan, xy: np.ndarray, mirror: bool = False) -> np.ndar
 def _fraction_on_known_structure(records: list[CarmenScan], mirror: bool) -> float:
     config = ClusteringConfig(features="xy", eps_m=0.3, min_samples=3)
     medians = []
-    for previous, current in zip(records[:-1], records[1:], strict=True):
+    for previous, current in itertools.pairwise(records):
         step = math.hypot(
             current.pose.x_m - previous.pose.x_m, current.pose.y_m - previous.pose.y_m
         )

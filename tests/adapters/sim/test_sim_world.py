@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -83,3 +85,11 @@ def test_an_unreadable_photo_file_is_a_scenario_error(tmp_path: Path) -> None:
     scenario = _scenario_with_photo(tmp_path, "broken.png")
     with pytest.raises(ScenarioError, match=r"broken\.png is not a readable image"):
         build_world(scenario)
+
+
+def test_importing_the_sim_adapter_does_not_import_mujoco() -> None:
+    code = (
+        "import sys, lcfusion.adapters.sim, lcfusion.app.cli.demo; print('mujoco' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -9,7 +9,6 @@ world frame (metres). Annotated camera images and top-down cluster views come fr
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
+from lcfusion.adapters.render import range_colours
 from lcfusion.adapters.sim.scenario import BoxShape, ObstacleSpec, Scenario
 from lcfusion.core.types import (
     FloatArray,
@@ -233,16 +233,6 @@ def save_velocity_plot(
     return _save(figure, path)
 
 
-@functools.cache
-def _turbo_lut() -> UInt8Image:
-    """OpenCV's *turbo* colour map as a (256, 3) RGB table (built once: it costs ~20 ms)."""
-    ramp = np.arange(256, dtype=np.uint8).reshape(-1, 1)
-    lut: UInt8Image = np.ascontiguousarray(
-        cv2.applyColorMap(ramp, cv2.COLORMAP_TURBO).reshape(-1, 3)[:, ::-1]
-    )
-    return lut
-
-
 def draw_scan_points(
     image: UInt8Image,
     uv_px: FloatArray,
@@ -261,8 +251,7 @@ def draw_scan_points(
     inside = np.all(np.isfinite(uv), axis=1)
     inside &= (uv[:, 0] > -0.5) & (uv[:, 0] < width - 0.5)
     inside &= (uv[:, 1] > -0.5) & (uv[:, 1] < height - 0.5)
-    levels = np.clip(np.asarray(ranges_m)[inside] / max_range_m, 0.0, 1.0)
-    colours = _turbo_lut()[np.round(levels * 255.0).astype(np.intp)]
+    colours = range_colours(np.asarray(ranges_m)[inside], 0.0, max_range_m)
     for (u, v), colour in zip(np.round(uv[inside]).astype(int), colours, strict=True):
         cv2.circle(canvas, (int(u), int(v)), radius_px, tuple(int(c) for c in colour), -1)
     return canvas

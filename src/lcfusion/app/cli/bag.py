@@ -39,10 +39,11 @@ def register(subparsers: Any) -> None:
     detect.add_argument("--start", type=float, help="seconds after the bag's start to begin")
     detect.add_argument("--end", type=float, help="seconds after the bag's start to stop")
     detect.add_argument("--all", action="store_true", help="recognise every cluster in view")
+    detect.add_argument("--config", type=Path, help="detector settings YAML (see docs)")
     detect.add_argument(
-        "--model", default="efficientnet_lite0", help="efficientnet_lite0, resnet18 or a .onnx"
+        "--model", help="efficientnet_lite0 (default), resnet18 or a .onnx (overrides --config)"
     )
-    detect.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
+    detect.add_argument("--device", choices=("auto", "cpu", "cuda"))
     detect.add_argument("--no-camera", action="store_true", help="localisation only")
     detect.add_argument("--scan-topic", help="LaserScan topic (default: auto-detected)")
     detect.add_argument("--image-topic", help="Image/CompressedImage topic (default: auto)")
@@ -99,9 +100,7 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         pipeline_detector_factory,
         run_bag,
     )
-    from lcfusion.app.config import DetectorConfig, ModelConfig
-    from lcfusion.app.pipeline import PipelineConfig
-    from lcfusion.core.clustering import SelectionMode
+    from lcfusion.app.config import detector_config_with_overrides
     from lcfusion.core.sync import SyncConfig
 
     extrinsic = None
@@ -135,11 +134,10 @@ def detect_bag_command(args: argparse.Namespace) -> int:
     factory = None
     if not args.no_camera:
         factory = pipeline_detector_factory(
-            DetectorConfig(
-                model=ModelConfig(name=args.model, device=args.device),
-                pipeline=PipelineConfig(
-                    selection=SelectionMode.ALL if args.all else SelectionMode.CLOSEST
-                ),
+            detector_config_with_overrides(
+                args.config,
+                model={"name": args.model, "device": args.device},
+                pipeline={"selection": "all" if args.all else None},
             )
         )
     summary = run_bag(args.bag, options, factory, progress=not args.quiet)

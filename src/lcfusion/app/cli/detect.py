@@ -54,26 +54,24 @@ def register(subparsers: Any) -> None:
 
 def _settings(args: argparse.Namespace) -> DetectorConfig:
     """The detector settings: the --config file (or defaults), then the options given."""
-    from lcfusion.app.config import DetectorConfig, load_detector_config, parse_config
+    from lcfusion.app.config import detector_config_with_overrides
 
-    base = load_detector_config(args.config) if args.config else DetectorConfig()
-    data = base.model_dump()
-    model_overrides = {
-        "name": args.model,
-        "weights": args.weights,
-        "device": args.device,
-        "backend": args.backend,
-        "threads": args.threads,
-    }
-    data["model"].update({k: v for k, v in model_overrides.items() if v is not None})
-    pipeline_overrides = {
-        "selection": "all" if args.all else None,
-        "voting": args.voting,
-        "interest_labels": tuple(args.interest) if args.interest else None,
-        "min_score": args.min_score,
-    }
-    data["pipeline"].update({k: v for k, v in pipeline_overrides.items() if v is not None})
-    return parse_config(data, DetectorConfig, "command-line options")
+    return detector_config_with_overrides(
+        args.config,
+        model={
+            "name": args.model,
+            "weights": args.weights,
+            "device": args.device,
+            "backend": args.backend,
+            "threads": args.threads,
+        },
+        pipeline={
+            "selection": "all" if args.all else None,
+            "voting": args.voting,
+            "interest_labels": tuple(args.interest) if args.interest else None,
+            "min_score": args.min_score,
+        },
+    )
 
 
 def detect_command(args: argparse.Namespace) -> int:

@@ -85,9 +85,10 @@ def localise_command(args: argparse.Namespace) -> int:
     print(f"{len(clusters)} clusters in {args.scan}")
     for cluster, record in zip(clusters, records, strict=True):
         boxes = record.get("proposals")
+        bearing_deg = math.degrees(cluster.bearing_rad)
         print(
-            f"  {cluster.label:2d}: {cluster.n_points:4d} points  nearest {cluster.nearest_m:6.2f} m"
-            f"  bearing {math.degrees(cluster.bearing_rad):+7.1f} deg  width {cluster.width_m:5.2f} m"
-            + (f"  boxes {boxes}" if boxes else "")
+            f"  {cluster.label:2d}: {cluster.n_points:4d} points"
+            f"  nearest {cluster.nearest_m:6.2f} m  bearing {bearing_deg:+7.1f} deg"
+            f"  width {cluster.width_m:5.2f} m" + (f"  boxes {boxes}" if boxes else "")
         )
     return 0
