@@ -1,0 +1,49 @@
+"""Reading helpers shared by the text formats: file text, a YAML mapping, pydantic errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from pydantic import ValidationError
+
+from lcfusion.errors import FormatError
+
+
+def read_text(file: Path, what: str) -> str:
+    """The UTF-8 text of ``file``, a ``what`` file (e.g. ``"extrinsic"``) in error messages.
+
+    Raises:
+        FormatError: the file cannot be read; the message names it and the OS reason.
+    """
+    try:
+        return file.read_text(encoding="utf-8")
+    except OSError as err:
+        raise FormatError(f"cannot read {what} file {file}: {err.strerror}") from err
+
+
+def load_yaml_mapping(file: Path, what: str, expected: str) -> dict[object, object]:
+    """The top-level mapping of the YAML file ``file``, a ``what`` file in error messages.
+
+    ``expected`` says what the mapping should hold (``"a mapping of …"``), for the message
+    raised when the document is not a mapping.
+
+    Raises:
+        FormatError: the file cannot be read, is not valid YAML or is not a mapping.
+    """
+    text = read_text(file, what)
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise FormatError(f"{what} file {file} is not valid YAML: {err}") from err
+    if not isinstance(raw, dict):
+        raise FormatError(f"{what} file {file} must hold {expected}, got {type(raw).__name__}")
+    return raw
+
+
+def describe_validation_error(err: ValidationError) -> str:
+    """``field 'a.b': message`` for every problem pydantic found, joined by ``"; "``."""
+    return "; ".join(
+        f"field '{'.'.join(str(p) for p in item['loc']) or '<root>'}': {item['msg']}"
+        for item in err.errors()
+    )
