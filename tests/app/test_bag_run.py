@@ -14,6 +14,7 @@ from tests.fakes import FakeClassifier
 from lcfusion.adapters.rosbag import BagWriter
 from lcfusion.app.bag_run import (
     BagRunOptions,
+    BagRunSummary,
     FrameDetector,
     LocalisationDetector,
     latency_percentiles,
@@ -27,6 +28,11 @@ from lcfusion.errors import BagError, ConfigError
 
 def _carton(_: UInt8Image) -> Prediction:
     return Prediction((("carton", 0.8), ("crate", 0.15)))
+
+
+def _run_carton(bag_path: Path, options: BagRunOptions) -> BagRunSummary:
+    """Run ``bag_path`` through the full pipeline with a classifier that always says carton."""
+    return run_bag(bag_path, options, pipeline_detector_factory(None, FakeClassifier(_carton)))
 
 
 def _lines(out: Path) -> list[dict[str, object]]:
@@ -91,11 +97,7 @@ def test_no_camera_ignores_the_images(tmp_path: Path) -> None:
 def test_corrupt_compressed_image_mid_bag_is_a_counted_warning(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "c.bag", n_scans=6, compressed=True, corrupt_image_at=3)
     out = tmp_path / "out"
-    summary = run_bag(
-        bag.path,
-        BagRunOptions(out_dir=out),
-        pipeline_detector_factory(None, FakeClassifier(_carton)),
-    )
+    summary = _run_carton(bag.path, BagRunOptions(out_dir=out))
     assert [line["index"] for line in _lines(out)] == [0, 1, 2, 4, 5]
     assert summary.warnings == {"bad_image": 1}
     (warning,) = (out / "warnings.jsonl").read_text().splitlines()
@@ -106,11 +108,7 @@ def test_corrupt_compressed_image_mid_bag_is_a_counted_warning(tmp_path: Path) -
 def test_depth_image_mid_bag_is_a_counted_warning(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "d.bag", n_scans=4, corrupt_image_at=1)
     out = tmp_path / "out"
-    summary = run_bag(
-        bag.path,
-        BagRunOptions(out_dir=out),
-        pipeline_detector_factory(None, FakeClassifier(_carton)),
-    )
+    summary = _run_carton(bag.path, BagRunOptions(out_dir=out))
     assert summary.warnings == {"bad_image": 1}
     assert "16UC1" in (out / "warnings.jsonl").read_text()
     assert summary.frames_processed == 3
@@ -119,11 +117,7 @@ def test_depth_image_mid_bag_is_a_counted_warning(tmp_path: Path) -> None:
 @pytest.mark.parametrize("encoding", ["bgr8", "mono8", "bayer_grbg8"])
 def test_other_encodings_run_end_to_end(tmp_path: Path, encoding: str) -> None:
     bag = write_scene_bag(tmp_path / "e.bag", n_scans=2, encoding=encoding)
-    summary = run_bag(
-        bag.path,
-        BagRunOptions(out_dir=tmp_path / "out", write_frames=False),
-        pipeline_detector_factory(None, FakeClassifier(_carton)),
-    )
+    summary = _run_carton(bag.path, BagRunOptions(out_dir=tmp_path / "out", write_frames=False))
     assert summary.label_counts == {"carton": 2}
     assert summary.warnings == {}
 
@@ -131,11 +125,7 @@ def test_other_encodings_run_end_to_end(tmp_path: Path, encoding: str) -> None:
 def test_image_size_disagreeing_with_camera_info_is_warned_per_pair(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "s.bag", n_scans=3, image_size=(160, 120))
     out = tmp_path / "out"
-    summary = run_bag(
-        bag.path,
-        BagRunOptions(out_dir=out),
-        pipeline_detector_factory(None, FakeClassifier(_carton)),
-    )
+    summary = _run_carton(bag.path, BagRunOptions(out_dir=out))
     assert summary.warnings == {"image_size_mismatch": 3}
     assert summary.frames_processed == 0
     assert "160x120 but camera_info says 320x240" in (out / "warnings.jsonl").read_text()
@@ -162,9 +152,7 @@ def test_messages_recorded_out_of_stamp_order_are_still_paired(tmp_path: Path) -
             writer.write_scan(scene_scan(10.0 + 0.1 * scan_k), log_time_s=t_log)
             writer.write_image(image, 10.0 + 0.1 * k + 0.01, log_time_s=t_log + 0.001)
     out = tmp_path / "out"
-    summary = run_bag(
-        path, BagRunOptions(out_dir=out), pipeline_detector_factory(None, FakeClassifier(_carton))
-    )
+    summary = _run_carton(path, BagRunOptions(out_dir=out))
     assert summary.sync["pairs"] == 8
     stamps = [line["stamp"] for line in _lines(out)]
     assert stamps == sorted(stamps)
@@ -186,11 +174,7 @@ def test_images_without_camera_info_are_rejected(tmp_path: Path) -> None:
         writer.write_scan(scene_scan(1.0))
         writer.write_image(scene_image(), 1.0)
     with pytest.raises(BagError, match="no sensor_msgs/CameraInfo topic"):
-        run_bag(
-            path,
-            BagRunOptions(out_dir=tmp_path / "out"),
-            pipeline_detector_factory(None, FakeClassifier(_carton)),
-        )
+        _run_carton(path, BagRunOptions(out_dir=tmp_path / "out"))
 
 
 def test_camera_model_can_come_from_outside_the_bag(tmp_path: Path) -> None:
@@ -199,11 +183,7 @@ def test_camera_model_can_come_from_outside_the_bag(tmp_path: Path) -> None:
         writer.write_transform(EXTRINSIC.laser_to_camera.inverse(), 1.0, static=True)
         writer.write_scan(scene_scan(1.0))
         writer.write_image(scene_image(), 1.0)
-    summary = run_bag(
-        path,
-        BagRunOptions(out_dir=tmp_path / "out", camera=CAMERA),
-        pipeline_detector_factory(None, FakeClassifier(_carton)),
-    )
+    summary = _run_carton(path, BagRunOptions(out_dir=tmp_path / "out", camera=CAMERA))
     assert summary.label_counts == {"carton": 1}
 
 
@@ -280,11 +260,7 @@ def test_crash_keeps_the_lines_and_writes_a_failed_summary(tmp_path: Path) -> No
 def test_video_holds_one_frame_per_processed_pair(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "v.bag", n_scans=5)
     out = tmp_path / "out"
-    run_bag(
-        bag.path,
-        BagRunOptions(out_dir=out, write_frames=False, video_fps=10.0),
-        pipeline_detector_factory(None, FakeClassifier(_carton)),
-    )
+    _run_carton(bag.path, BagRunOptions(out_dir=out, write_frames=False, video_fps=10.0))
     capture = cv2.VideoCapture(str(out / "video_000000.mp4"))
     frames = []
     while True:

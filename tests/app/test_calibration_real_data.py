@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.core.calibration_scenes import ACFR_STATED
 
 from lcfusion.adapters.calibration_io import load_board_pairs
 from lcfusion.app.calibration import calibrate_camera_files, extrinsic_from_board_folder
@@ -18,21 +19,9 @@ from lcfusion.core.calibration.extrinsic import (
 )
 from lcfusion.core.calibration.zhang import BoardSpec, CameraCalibration
 from lcfusion.core.geometry import project_points
-from lcfusion.core.types import CameraModel
 
 #: Published Udacity intrinsics (efimiap/CarND-AdvancedLaneLines-P4, see SOURCE.md).
 UDACITY_K = {"fx": 1157.7793, "fy": 1152.82291, "cx": 667.111054, "cy": 386.128938}
-#: The ACFR intrinsics stated in the upstream cam_lidar_2d_icp.py (see SOURCE.md).
-ACFR_STATED = CameraModel.from_intrinsics(
-    519.26845842,
-    518.89359517,
-    331.11197675,
-    229.43433605,
-    640,
-    480,
-    [0.11418155, 0.19343114, -0.00268067, 0.00371577, -1.09539701],
-    "acfr",
-)
 ACFR_BOARD = BoardSpec(8, 11, 0.019)
 
 

@@ -29,6 +29,17 @@ FISHEYE = CameraModel(
     DistortionModel.EQUIDISTANT,
 )
 BOARD = BoardSpec(9, 6, 0.03)
+#: The ACFR intrinsics stated in the upstream cam_lidar_2d_icp.py (see the data's SOURCE.md).
+ACFR_STATED = CameraModel.from_intrinsics(
+    519.26845842,
+    518.89359517,
+    331.11197675,
+    229.43433605,
+    640,
+    480,
+    [0.11418155, 0.19343114, -0.00268067, 0.00371577, -1.09539701],
+    "acfr",
+)
 
 
 def project(camera: CameraModel, points_cam: FloatArray) -> FloatArray:

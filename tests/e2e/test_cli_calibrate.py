@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 import pytest
 from tests.core.calibration_scenes import (
+    ACFR_STATED,
     BOARD,
     PINHOLE,
     TRUE_EXTRINSIC,
@@ -21,17 +22,6 @@ from lcfusion.adapters.formats.camera_info import load_camera_info, save_camera_
 from lcfusion.adapters.formats.extrinsic import load_extrinsic
 from lcfusion.app.cli import main
 from lcfusion.core.types import CameraModel, ProjectionConvention
-
-ACFR_CAMERA = CameraModel.from_intrinsics(
-    519.26845842,
-    518.89359517,
-    331.11197675,
-    229.43433605,
-    640,
-    480,
-    [0.11418155, 0.19343114, -0.00268067, 0.00371577, -1.09539701],
-    "acfr",
-)
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
@@ -158,7 +148,7 @@ def acfr(shared_data: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[P
     folder = shared_data / "laser_camera" / "acfr_rpg_camera_2d_lidar"
     if not folder.is_dir():
         pytest.skip("ACFR laser-camera data not found")
-    return folder, save_camera_info(ACFR_CAMERA, tmp_path_factory.mktemp("acfr") / "cam.yaml")
+    return folder, save_camera_info(ACFR_STATED, tmp_path_factory.mktemp("acfr") / "cam.yaml")
 
 
 def test_board_extrinsic_and_overlay_on_acfr(

@@ -110,6 +110,16 @@ def test_coffee_poster_is_detected_as_espresso_with_its_box_and_distance(
         assert (tmp_path / "out" / name).stat().st_size > 1000
 
 
+def coffee_and_cat_scene() -> SyntheticScene:
+    """The coffee poster 1.5 m away at +15°, the cat poster 2.5 m away at −12°."""
+    return make_scene(
+        [
+            Poster(COFFEE, 1.5, math.radians(15.0), 0.5, 0.5),
+            Poster(CAT, 2.5, math.radians(-12.0), 0.5, 0.5),
+        ]
+    )
+
+
 @pytest.mark.torch
 def test_all_mode_detects_espresso_and_cat_from_one_forward_pass(
     tmp_path: Path,
@@ -117,12 +127,7 @@ def test_all_mode_detects_espresso_and_cat_from_one_forward_pass(
     capsys: pytest.CaptureFixture[str],
     counting: CountingClassifier,
 ) -> None:
-    scene = make_scene(
-        [
-            Poster(COFFEE, 1.5, math.radians(15.0), 0.5, 0.5),
-            Poster(CAT, 2.5, math.radians(-12.0), 0.5, 0.5),
-        ]
-    )
+    scene = coffee_and_cat_scene()
     use_model(monkeypatch, counting)
     record = detect_json(scene.save(tmp_path / "in"), tmp_path / "out", capsys, "--all")
     detections = record["detections"]
@@ -142,12 +147,7 @@ def test_interest_filter_keeps_only_the_cat(
     capsys: pytest.CaptureFixture[str],
     counting: CountingClassifier,
 ) -> None:
-    scene = make_scene(
-        [
-            Poster(COFFEE, 1.5, math.radians(15.0), 0.5, 0.5),
-            Poster(CAT, 2.5, math.radians(-12.0), 0.5, 0.5),
-        ]
-    )
+    scene = coffee_and_cat_scene()
     use_model(monkeypatch, counting)
     interest = [arg for label in sorted(CAT_CLASSES) for arg in ("--interest", label)]
     record = detect_json(scene.save(tmp_path / "in"), tmp_path / "out", capsys, "--all", *interest)
@@ -239,13 +239,55 @@ def test_missing_image_exits_2(
     assert "absent.png does not exist" in err
 
 
-def test_unreadable_image_exits_2(
-    good_files: SceneFiles, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize(
+    ("option", "file_name", "content", "expected"),
+    [
+        pytest.param(
+            "image", "text.png", "not a picture", "cannot decode image file", id="unreadable-image"
+        ),
+        pytest.param(
+            "camera",
+            "camera.yaml",
+            "image_width: 640\nimage_height: [480\n",
+            "not valid YAML",
+            id="malformed-camera-yaml",
+        ),
+        pytest.param(
+            "extrinsic",
+            "extrinsic.yaml",
+            "translation: [0, 0.2]\nrotation: [0, 0, 0, 1]\n",
+            "translation",
+            id="malformed-extrinsic-yaml",
+        ),
+        pytest.param(
+            "scan",
+            "scan.json",
+            '{"angle_min": 0.0, "ranges": [1.0]}',
+            "field 'angle_increment'",
+            id="malformed-scan-json",
+        ),
+        pytest.param(
+            "config",
+            "detector.yaml",
+            "pipeline: {top_k: -1}\n",
+            "field 'pipeline.top_k'",
+            id="invalid-settings-file",
+        ),
+    ],
+)
+def test_bad_input_file_exits_2_naming_the_problem(
+    good_files: SceneFiles,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    option: str,
+    file_name: str,
+    content: str,
+    expected: str,
 ) -> None:
-    fake_png = tmp_path / "text.png"
-    fake_png.write_text("not a picture", encoding="utf-8")
-    err = run_bad(good_files, tmp_path, capsys, image=str(fake_png))
-    assert "cannot decode image file" in err
+    bad = tmp_path / file_name
+    bad.write_text(content, encoding="utf-8")
+    err = run_bad(good_files, tmp_path, capsys, **{option: str(bad)})
+    assert expected in err
 
 
 def test_image_size_differing_from_camera_info_exits_2(
@@ -260,15 +302,6 @@ def test_image_size_differing_from_camera_info_exits_2(
     assert "640x480" in err
 
 
-def test_malformed_camera_yaml_exits_2(
-    good_files: SceneFiles, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    bad = tmp_path / "camera.yaml"
-    bad.write_text("image_width: 640\nimage_height: [480\n", encoding="utf-8")
-    err = run_bad(good_files, tmp_path, capsys, camera=str(bad))
-    assert "not valid YAML" in err
-
-
 def test_camera_yaml_missing_a_key_exits_2(
     good_files: SceneFiles, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -277,33 +310,6 @@ def test_camera_yaml_missing_a_key_exits_2(
     bad.write_text(text.replace("image_width: 640\n", ""), encoding="utf-8")
     err = run_bad(good_files, tmp_path, capsys, camera=str(bad))
     assert "image_width" in err
-
-
-def test_malformed_extrinsic_yaml_exits_2(
-    good_files: SceneFiles, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    bad = tmp_path / "extrinsic.yaml"
-    bad.write_text("translation: [0, 0.2]\nrotation: [0, 0, 0, 1]\n", encoding="utf-8")
-    err = run_bad(good_files, tmp_path, capsys, extrinsic=str(bad))
-    assert "translation" in err
-
-
-def test_malformed_scan_json_exits_2(
-    good_files: SceneFiles, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    bad = tmp_path / "scan.json"
-    bad.write_text('{"angle_min": 0.0, "ranges": [1.0]}', encoding="utf-8")
-    err = run_bad(good_files, tmp_path, capsys, scan=str(bad))
-    assert "field 'angle_increment'" in err
-
-
-def test_invalid_settings_file_exits_2(
-    good_files: SceneFiles, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    bad = tmp_path / "detector.yaml"
-    bad.write_text("pipeline: {top_k: -1}\n", encoding="utf-8")
-    err = run_bad(good_files, tmp_path, capsys, config=str(bad))
-    assert "field 'pipeline.top_k'" in err
 
 
 def test_unknown_model_exits_2(

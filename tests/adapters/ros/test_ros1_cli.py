@@ -62,31 +62,27 @@ def test_cli_rejects_arguments_that_are_not_remappings(
     assert "ROS remappings look like NAME:=VALUE" in capsys.readouterr().err
 
 
+def _roslaunch(env: dict[str, str], *args: str) -> str:
+    """The standard output of ``roslaunch ARGS`` (which fails the test if roslaunch fails)."""
+    done = subprocess.run(
+        ["roslaunch", *args], env=env, capture_output=True, text=True, check=True, timeout=30
+    )
+    return done.stdout
+
+
 def test_launch_example_starts_lcfusion_with_its_params(ros_master: Any) -> None:
     env = dict(ros_master.env, ROS_PACKAGE_PATH=str(LAUNCH.parents[2]))
-    args = subprocess.run(
-        ["roslaunch", "--args", "/lcfusion", str(LAUNCH)],
-        env=env, capture_output=True, text=True, check=True, timeout=30,
-    ).stdout  # fmt: skip
+    args = _roslaunch(env, "--args", "/lcfusion", str(LAUNCH))
     assert "lcfusion_node detect --params" in args
     assert "pioneer.yaml --model efficientnet_lite0 __name:=lcfusion" in args
-    params = subprocess.run(
-        ["roslaunch", "--dump-params", str(LAUNCH)],
-        env=env, capture_output=True, text=True, check=True, timeout=30,
-    ).stdout  # fmt: skip
+    params = _roslaunch(env, "--dump-params", str(LAUNCH))
     assert "/lcfusion/ros/topics/scan: /scan" in params
 
 
 def test_navigate_launch_example_passes_the_goal_and_the_speed_limits(ros_master: Any) -> None:
     launch = LAUNCH.with_name("navigate.launch")
     env = dict(ros_master.env, ROS_PACKAGE_PATH=str(LAUNCH.parents[2]))
-    args = subprocess.run(
-        ["roslaunch", "--args", "/lcfusion", str(launch), "goal_x:=1.5"],
-        env=env, capture_output=True, text=True, check=True, timeout=30,
-    ).stdout  # fmt: skip
+    args = _roslaunch(env, "--args", "/lcfusion", str(launch), "goal_x:=1.5")
     assert "lcfusion_node navigate --goal 1.5 5.2 0.2618" in args
-    params = subprocess.run(
-        ["roslaunch", "--dump-params", str(launch)],
-        env=env, capture_output=True, text=True, check=True, timeout=30,
-    ).stdout  # fmt: skip
+    params = _roslaunch(env, "--dump-params", str(launch))
     assert "/lcfusion/navigation/controller/limits/max_linear_mps: 0.5" in params

@@ -1,4 +1,4 @@
-"""Reading helpers shared by the text formats: file text, a YAML mapping, pydantic errors."""
+"""File helpers shared by the text formats: text in and out, YAML mappings, pydantic errors."""
 
 from __future__ import annotations
 
@@ -20,6 +20,20 @@ def read_text(file: Path, what: str) -> str:
         return file.read_text(encoding="utf-8")
     except OSError as err:
         raise FormatError(f"cannot read {what} file {file}: {err.strerror}") from err
+
+
+def write_text(file: Path, text: str, what: str) -> None:
+    """Write ``text`` (UTF-8) to ``file``, creating its parent folders.
+
+    Raises:
+        FormatError: the file cannot be written; the message names the ``what`` file and the
+            OS reason.
+    """
+    try:
+        file.parent.mkdir(parents=True, exist_ok=True)
+        file.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise FormatError(f"cannot write {what} file {file}: {err.strerror}") from err
 
 
 def load_yaml_mapping(file: Path, what: str, expected: str) -> dict[object, object]:

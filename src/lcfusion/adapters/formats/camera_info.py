@@ -28,6 +28,11 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
+from lcfusion.adapters.formats._io import (
+    describe_validation_error,
+    load_yaml_mapping,
+    write_text,
+)
 from lcfusion.core.types import CameraModel, DistortionModel, FloatArray
 from lcfusion.errors import CameraModelError, FormatError
 
@@ -118,14 +123,6 @@ class CameraInfo(BaseModel):
         )
 
 
-def _describe_validation_error(err: ValidationError) -> str:
-    parts = []
-    for item in err.errors():
-        field = ".".join(str(p) for p in item["loc"]) or "<root>"
-        parts.append(f"field '{field}': {item['msg']}")
-    return "; ".join(parts)
-
-
 def read_camera_info(path: str | Path) -> CameraInfo:
     """Read and validate a ``camera_info`` YAML file, keeping every ROS field.
 
@@ -134,23 +131,11 @@ def read_camera_info(path: str | Path) -> CameraInfo:
             message names the file and the field.
     """
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as err:
-        raise FormatError(f"cannot read camera_info file {file}: {err.strerror}") from err
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise FormatError(f"camera_info file {file} is not valid YAML: {err}") from err
-    if not isinstance(raw, dict):
-        raise FormatError(
-            f"camera_info file {file} must hold a mapping of ROS camera_info keys, "
-            f"got {type(raw).__name__}"
-        )
+    raw = load_yaml_mapping(file, "camera_info", "a mapping of ROS camera_info keys")
     try:
         return CameraInfo.model_validate(raw)
     except ValidationError as err:
-        raise FormatError(f"camera_info file {file}: {_describe_validation_error(err)}") from err
+        raise FormatError(f"camera_info file {file}: {describe_validation_error(err)}") from err
 
 
 def load_camera_info(path: str | Path) -> CameraModel:
@@ -246,9 +231,5 @@ def save_camera_info(
     """
     file = Path(path)
     text = camera_info_yaml(camera, camera_name, rectification, projection)
-    try:
-        file.parent.mkdir(parents=True, exist_ok=True)
-        file.write_text(text, encoding="utf-8")
-    except OSError as err:
-        raise FormatError(f"cannot write camera_info file {file}: {err.strerror}") from err
+    write_text(file, text, "camera_info")
     return file

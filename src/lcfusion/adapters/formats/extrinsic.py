@@ -27,6 +27,11 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
+from lcfusion.adapters.formats._io import (
+    describe_validation_error,
+    load_yaml_mapping,
+    write_text,
+)
 from lcfusion.core.types import Extrinsic, ProjectionConvention, Transform3D
 from lcfusion.errors import FormatError, TransformError
 
@@ -110,27 +115,11 @@ def load_extrinsic(path: str | Path) -> Extrinsic:
             file and the field.
     """
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as err:
-        raise FormatError(f"cannot read extrinsic file {file}: {err.strerror}") from err
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise FormatError(f"extrinsic file {file} is not valid YAML: {err}") from err
-    if not isinstance(raw, dict):
-        raise FormatError(
-            f"extrinsic file {file} must hold a mapping with 'translation' and 'rotation', "
-            f"got {type(raw).__name__}"
-        )
+    raw = load_yaml_mapping(file, "extrinsic", "a mapping with 'translation' and 'rotation'")
     try:
         content = ExtrinsicFile.model_validate(raw)
     except ValidationError as err:
-        details = "; ".join(
-            f"field '{'.'.join(str(p) for p in e['loc']) or '<root>'}': {e['msg']}"
-            for e in err.errors()
-        )
-        raise FormatError(f"extrinsic file {file}: {details}") from err
+        raise FormatError(f"extrinsic file {file}: {describe_validation_error(err)}") from err
     try:
         return content.to_extrinsic()
     except TransformError as err:
@@ -164,9 +153,5 @@ def save_extrinsic(extrinsic: Extrinsic, path: str | Path) -> Path:
         FormatError: the file cannot be written.
     """
     file = Path(path)
-    try:
-        file.parent.mkdir(parents=True, exist_ok=True)
-        file.write_text(extrinsic_yaml(extrinsic), encoding="utf-8")
-    except OSError as err:
-        raise FormatError(f"cannot write extrinsic file {file}: {err.strerror}") from err
+    write_text(file, extrinsic_yaml(extrinsic), "extrinsic")
     return file

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
+from lcfusion.adapters.formats._io import describe_validation_error, read_text
 from lcfusion.core.types import LaserScan
 from lcfusion.errors import FormatError, ScanError
 
@@ -74,13 +75,6 @@ class _ScanJson(BaseModel):
         return value
 
 
-def _describe(err: ValidationError) -> str:
-    return "; ".join(
-        f"field '{'.'.join(str(p) for p in item['loc']) or '<root>'}': {item['msg']}"
-        for item in err.errors()
-    )
-
-
 def parse_scan_json(data: object, source: str = "scan JSON") -> LaserScan:
     """Build a :class:`LaserScan` from a decoded scan JSON object.
 
@@ -97,7 +91,11 @@ def parse_scan_json(data: object, source: str = "scan JSON") -> LaserScan:
         stamp = content.header.stamp
         stamp_s = stamp if isinstance(stamp, float) else stamp.seconds()
     except (ValidationError, ValueError) as err:
-        detail = _describe(err) if isinstance(err, ValidationError) else f"field 'header': {err}"
+        detail = (
+            describe_validation_error(err)
+            if isinstance(err, ValidationError)
+            else f"field 'header': {err}"
+        )
         raise FormatError(f"{source}: {detail}") from err
     n = len(content.ranges)
     if n == 0:
@@ -143,10 +141,7 @@ def load_scan_json(path: str | Path) -> LaserScan:
             message names the file and the field).
     """
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as err:
-        raise FormatError(f"cannot read scan file {file}: {err.strerror}") from err
+    text = read_text(file, "scan")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as err:

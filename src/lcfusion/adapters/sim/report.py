@@ -191,6 +191,32 @@ def _shade(ax: Axes, intervals: Sequence[tuple[float, float]]) -> None:
         ax.axvspan(t0, t1, color="tab:red", alpha=0.12, label="stop" if index == 0 else None)
 
 
+def _save_time_series(
+    path: Path,
+    figsize: tuple[float, float],
+    t_s: Series,
+    series: Sequence[tuple[str, Series]],
+    color: str,
+    stop_intervals: Sequence[tuple[float, float]],
+    legend: bool = False,
+) -> Path:
+    """One panel per (y-label, values) in ``series`` against sim time (s), stops shaded.
+
+    ``legend`` names the shaded stops in the top panel.
+    """
+    figure = Figure(figsize=figsize)
+    axes = figure.subplots(len(series), 1, sharex=True)
+    for ax, (name, values) in zip(axes, series, strict=True):
+        ax.plot(t_s, values, color=color)
+        _shade(ax, stop_intervals)
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    if legend:
+        axes[0].legend(loc="upper left", fontsize=8)
+    axes[-1].set_xlabel("sim time (s)")
+    return _save(figure, path)
+
+
 def save_pose_plot(
     path: Path,
     t_s: Series,
@@ -200,18 +226,10 @@ def save_pose_plot(
     stop_intervals: Sequence[tuple[float, float]] = (),
 ) -> Path:
     """x, y (m) and θ (degrees) against sim time, stops shaded (thesis Figs. 4.9-4.10)."""
-    figure = Figure(figsize=(8, 6))
-    axes = figure.subplots(3, 1, sharex=True)
     series = (("x (m)", x_m), ("y (m)", y_m), ("θ (deg)", np.degrees(np.asarray(theta_rad))))
-    for ax, (name, values) in zip(axes, series, strict=True):
-        ax.plot(t_s, values, color="tab:blue")
-        _shade(ax, stop_intervals)
-        ax.set_ylabel(name)
-        ax.grid(True, alpha=0.3)
-    if stop_intervals:
-        axes[0].legend(loc="upper left", fontsize=8)
-    axes[-1].set_xlabel("sim time (s)")
-    return _save(figure, path)
+    return _save_time_series(
+        path, (8, 6), t_s, series, "tab:blue", stop_intervals, legend=bool(stop_intervals)
+    )
 
 
 def save_velocity_plot(
@@ -222,15 +240,8 @@ def save_velocity_plot(
     stop_intervals: Sequence[tuple[float, float]] = (),
 ) -> Path:
     """Linear (m/s) and angular (rad/s) velocity commands against sim time (thesis Fig. 4.11)."""
-    figure = Figure(figsize=(8, 4.5))
-    axes = figure.subplots(2, 1, sharex=True)
-    for ax, (name, values) in zip(axes, (("v (m/s)", v_mps), ("ω (rad/s)", w_radps)), strict=True):
-        ax.plot(t_s, values, color="tab:orange")
-        _shade(ax, stop_intervals)
-        ax.set_ylabel(name)
-        ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("sim time (s)")
-    return _save(figure, path)
+    series = (("v (m/s)", v_mps), ("ω (rad/s)", w_radps))
+    return _save_time_series(path, (8, 4.5), t_s, series, "tab:orange", stop_intervals)
 
 
 def draw_scan_points(
