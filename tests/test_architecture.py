@@ -1,0 +1,43 @@
+"""The hexagonal layering holds: core ← adapters ← app, heavy frameworks only in adapters."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "lcfusion"
+HEAVY = ("torch", "torchvision", "timm", "onnxruntime", "onnx", "rospy", "rosbags", "mujoco")
+
+
+def _imports(path: Path) -> set[str]:
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+def _modules(layer: str) -> list[Path]:
+    return sorted((SRC / layer).rglob("*.py"))
+
+
+@pytest.mark.parametrize(
+    ("layer", "forbidden"),
+    [
+        ("core", ("lcfusion.adapters", "lcfusion.app", *HEAVY)),
+        ("adapters", ("lcfusion.app",)),
+        ("app", HEAVY),
+    ],
+)
+def test_layer_imports_only_from_itself_or_below(layer: str, forbidden: tuple[str, ...]) -> None:
+    offenders = [
+        f"{path.relative_to(SRC)} imports {name}"
+        for path in _modules(layer)
+        for name in _imports(path)
+        if any(name == f or name.startswith(f + ".") for f in forbidden)
+    ]
+    assert offenders == []
