@@ -15,6 +15,10 @@ bags, localisation only: they have no images).
   DBSCAN, vectorised cluster summaries, EfficientNet-Lite0 through ONNX Runtime when
   installed, one batched forward pass per frame).
 
+"All objects" is the default pipeline with ``selection="all"``; beside it, interleaved, run
+the same with classification reuse on (static scene) and with ``model.input_size: 160``
+(reported, not in the headline, which is the default's rate).
+
 "Localisation" is scan → clusters → boxes of the closest object (localise, select,
 propose_boxes). Prints a table (median / p90 / p99 per stage) and, with ``--json``, ends with
 one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz": …,
@@ -24,6 +28,7 @@ one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz":
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -47,7 +52,7 @@ from thesis_baseline import (
 from lcfusion.adapters.classifiers import imagenet_labels
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
-from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig
+from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig, ReuseConfig
 from lcfusion.core.clustering import (
     ClusteringConfig,
     cluster_features,
@@ -322,26 +327,76 @@ def bench_end_to_end(
     }
 
 
-def bench_all_objects(frames: int, pipeline: DetectionPipeline, budget_s: float) -> dict[str, Any]:
+def bench_all_objects(
+    frames: int,
+    pipeline: DetectionPipeline,
+    small: DetectionPipeline | None,
+    budget_s: float,
+) -> dict[str, Any]:
     """All five objects of the LMS200 scene recognised in one frame (640×480).
 
-    Stops early (after at least 5 frames) once ``budget_s`` seconds have passed.
+    The default pipeline (the headline), plus, interleaved frame by frame: the same with
+    classification reuse on (the scene is static; scan stamps advance 0.1 s per frame, so
+    with ``max_age_s`` 1 s one frame in 11 classifies), and, when ``small`` is given, a
+    classifier with a 160×160 input (``model.input_size: 160``). Stops early (after at least
+    5 frames) once ``budget_s`` seconds have passed.
     """
     camera = CAMERAS["640x480"]
     config = pipeline.config.model_copy(update={"selection": "all"})
-    ours = DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, config)
+    reuse = config.model_copy(update={"reuse": ReuseConfig(enabled=True, max_age_s=1.0)})
+    runs = {
+        "default": DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, config),
+        "reuse": DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, reuse),
+    }
+    if small is not None:
+        runs["input_160"] = DetectionPipeline(small.classifier, camera, EXTRINSIC, config)
     image, scan = frame_image(camera), lms200_scan()
-    first = ours.detect(scan, image)
-    totals: list[float] = []
+    first = {name: run.detect(scan, image) for name, run in runs.items()}
+    runs["reuse"].forget_classifications()
+    totals: dict[str, list[float]] = {name: [] for name in runs}
+    passes = 0
+    same = dict.fromkeys(runs, True)
+    expected = [(d.label, d.score, d.box.as_xyxy()) for d in first["default"].detections]
     deadline = time.perf_counter() + budget_s
-    while len(totals) < frames and (len(totals) < 5 or time.perf_counter() < deadline):
-        totals.append(ours.detect(scan, image).timing_ms["total"])
+    index = 0
+    while index < frames and (index < 5 or time.perf_counter() < deadline):
+        stamped = dataclasses.replace(scan, stamp_s=0.1 * index)
+        for name, run in runs.items():
+            result = run.detect(stamped, image)
+            totals[name].append(result.timing_ms["total"])
+            if name == "reuse":
+                passes += result.n_forward_passes
+            if name != "input_160":
+                got = [(d.label, d.score, d.box.as_xyxy()) for d in result.detections]
+                same[name] = same[name] and got == expected
+        index += 1
+    variants: dict[str, Any] = {
+        "reuse": {
+            "hz_median": 1e3 / float(np.median(totals["reuse"])),
+            "hz_mean": 1e3 / float(np.mean(totals["reuse"])),
+            "classify_calls_per_frame": passes / index,
+            "detections_identical_to_default": same["reuse"],
+            "total_ms": summary(totals["reuse"]),
+        }
+    }
+    if small is not None:
+        labels_160 = [d.label for d in first["input_160"].detections]
+        variants["input_160"] = {
+            "hz": 1e3 / float(np.median(totals["input_160"])),
+            "labels_equal_default": labels_160 == [d.label for d in first["default"].detections],
+            "total_ms": summary(totals["input_160"]),
+        }
     return {
-        "frames": len(totals),
-        "objects_selected": len(first.selected),
-        "detections_per_frame": len(first.detections),
-        "total_ms": summary(totals),
-        "hz": 1e3 / float(np.median(totals)),
+        "frames": index,
+        "objects_selected": len(first["default"].selected),
+        "detections_per_frame": len(first["default"].detections),
+        "distinct_boxes": len(
+            {tuple(b.as_xyxy()) for d in first["default"].detections for b in d.proposals}
+        ),
+        "boxes": sum(len(d.proposals) for d in first["default"].detections),
+        "total_ms": summary(totals["default"]),
+        "hz": 1e3 / float(np.median(totals["default"])),
+        "variants": variants,
     }
 
 
@@ -380,9 +435,23 @@ def print_table(results: dict[str, Any]) -> None:
         print(_row("lcfusion: total − classify", e2e["lcfusion_overhead_outside_network_ms"]))
     every = results["all_objects"]
     print(
-        f"all objects: {every['objects_selected']} clusters → {every['hz']:.1f} Hz "
+        f"all objects: {every['objects_selected']} clusters, {every['boxes']} boxes "
+        f"({every['distinct_boxes']} distinct) → {every['hz']:.1f} Hz "
         f"(median {every['total_ms']['median']:.1f} ms)"
     )
+    reuse = every["variants"]["reuse"]
+    print(
+        f"  with reuse (static scene, 10 Hz stamps, max age 1 s): {reuse['hz_mean']:.1f} Hz "
+        f"mean, {reuse['hz_median']:.1f} Hz median, {reuse['classify_calls_per_frame']:.2f} "
+        f"classify calls per frame, detections identical: "
+        f"{reuse['detections_identical_to_default']}"
+    )
+    if "input_160" in every["variants"]:
+        small = every["variants"]["input_160"]
+        print(
+            f"  with model.input_size 160: {small['hz']:.1f} Hz; same labels as 224 here: "
+            f"{small['labels_equal_default']}"
+        )
     headline = results["headline"]
     print("headline (medians):")
     for key, value in headline.items():
@@ -443,6 +512,15 @@ def markdown_table(results: dict[str, Any]) -> str:
         f"| all objects ({every['objects_selected']} clusters), 640x480 | – | "
         f"{every['hz']:.1f} Hz | – |"
     )
+    reuse = every["variants"]["reuse"]
+    lines.append(
+        f"| all objects, reuse on, static scene (mean rate) | – | {reuse['hz_mean']:.1f} Hz | – |"
+    )
+    if "input_160" in every["variants"]:
+        lines.append(
+            "| all objects, `model.input_size: 160` | – | "
+            f"{every['variants']['input_160']['hz']:.1f} Hz | – |"
+        )
     lines += ["", "| stage (ms) | median | p90 | p99 |", "|---|---:|---:|---:|"]
     rows = list(local.items())
     for size, figures in e2e.items():
@@ -475,6 +553,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         DetectorConfig(model=ModelConfig(threads=args.threads)),
     )
     thesis = ThesisResNet18(imagenet_labels(), threads=args.threads)
+    small = None
+    if pipeline.classifier.name == "efficientnet_lite0":
+        small = build_pipeline(
+            CAMERAS["640x480"],
+            EXTRINSIC,
+            DetectorConfig(model=ModelConfig(threads=args.threads, input_size=160)),
+        )
     config = pipeline.config
     frames = 10 if args.quick else 40
     results: dict[str, Any] = {
@@ -499,7 +584,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             for size in CAMERAS
         },
-        "all_objects": bench_all_objects(frames, pipeline, 10.0 if args.quick else 30.0),
+        "all_objects": bench_all_objects(frames, pipeline, small, 10.0 if args.quick else 30.0),
     }
     local = results["localisation"]["stages_ms"]
     e2e = results["end_to_end"]["640x480"]

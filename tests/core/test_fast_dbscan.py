@@ -329,3 +329,16 @@ def test_sampled_real_scans_in_xy_features_cluster_exactly_as_sklearn(
             _sklearn(features, eps, min_samples, "auto"),
             err_msg=f"{source} scan {index * 25}",
         )
+
+
+@pytest.mark.parametrize("spread", [0.0, 1e-3, 5.0])
+def test_auto_pairs_are_exact_whether_it_sweeps_or_falls_back_to_the_grid(spread: float) -> None:
+    # spread 0: every point at one range (a round room), the sweep along axis 1 would propose
+    # all N² pairs, so "auto" takes the grid; spread 5: ranges spread out, "auto" sweeps.
+    rng = np.random.default_rng(int(spread * 1000))
+    features = np.stack([rng.uniform(-3.0, 3.0, 300), 2.0 + rng.uniform(0.0, spread, 300)], axis=1)
+    expected = _brute_pairs(features, 0.1)
+    assert _as_set(*neighbour_pairs(features, 0.1, "auto")) == expected
+    np.testing.assert_array_equal(
+        fast_dbscan_labels(features, 0.1, 3), _sklearn(features, 0.1, 3, "kd_tree")
+    )

@@ -19,7 +19,13 @@ from lcfusion.core.clustering import (
     cluster_labels,
     summarise_clusters,
 )
-from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
+from lcfusion.core.geometry import (
+    laser_to_camera,
+    project_points,
+    project_undistorted,
+    scan_arrays,
+    scan_to_points,
+)
 from lcfusion.core.types import (
     CameraModel,
     Cluster,
@@ -174,3 +180,33 @@ def test_numpy_projection_is_bit_identical_to_opencv(n_coefficients: int) -> Non
         np.testing.assert_array_equal(
             projection.uv_px[projection.in_front], expected.reshape(-1, 2)
         )
+
+
+@pytest.mark.parametrize("convention", list(ProjectionConvention))
+def test_undistorted_fast_projection_equals_project_points_in_front(
+    convention: ProjectionConvention,
+) -> None:
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-4.0, 4.0, (500, 3))
+    points[:5, 0] = points[:5, 2] = 0.0  # on the camera plane: behind for both conventions
+    fast = project_undistorted(points, CAMERA, convention)
+    assert fast is not None
+    uv, depth, front, inside = fast
+    reference = project_points(points, CAMERA, convention)
+    np.testing.assert_array_equal(front, reference.in_front)
+    np.testing.assert_array_equal(inside, reference.in_image)
+    np.testing.assert_array_equal(depth, reference.depth_m)
+    np.testing.assert_array_equal(uv[front], reference.uv_px[reference.in_front])
+    assert project_undistorted(points, DISTORTED, convention) is None
+
+
+def test_scan_arrays_are_the_points_of_scan_to_points() -> None:
+    scan = _random_scan(np.random.default_rng(5), -1.0)
+    points = scan_to_points(scan, z_m=0.2)
+    xyz, beams, ranges, bearings = scan_arrays(scan, z_m=0.2)
+    np.testing.assert_array_equal(xyz, points.xyz_m)
+    np.testing.assert_array_equal(beams, points.beam_index)
+    np.testing.assert_array_equal(ranges, points.ranges_m)
+    np.testing.assert_array_equal(bearings, points.bearings_rad)
+    np.testing.assert_array_equal(bearings, scan.bearings_rad()[beams])
+    np.testing.assert_array_equal(xyz[:, 0], ranges * np.cos(bearings))

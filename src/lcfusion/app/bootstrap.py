@@ -7,17 +7,21 @@ default (model, backend, device) happens in one place.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
-from lcfusion.adapters.classifiers import load_classifier
+from lcfusion.adapters.classifiers import BUILTIN_MODELS, load_classifier
+from lcfusion.adapters.classifiers.catalog import builtin_spec
 from lcfusion.adapters.formats.camera_info import load_camera_info
 from lcfusion.adapters.formats.extrinsic import load_extrinsic
 from lcfusion.app.config import DetectorConfig, ModelConfig
 from lcfusion.app.pipeline import DetectionPipeline
 from lcfusion.core.ports import Classifier
+from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import CameraModel, Extrinsic
+from lcfusion.errors import ConfigError
 
-__all__ = ["build_classifier", "build_pipeline", "load_calibration"]
+__all__ = ["build_classifier", "build_pipeline", "load_calibration", "model_preprocessing"]
 
 
 def build_classifier(config: ModelConfig | None = None) -> Classifier:
@@ -34,6 +38,31 @@ def build_classifier(config: ModelConfig | None = None) -> Classifier:
         backend=config.backend,
         threads=config.threads,
         weights=config.weights,
+        preprocessing=model_preprocessing(config),
+    )
+
+
+def model_preprocessing(config: ModelConfig) -> Preprocessing | None:
+    """The preprocessing ``config.input_size`` asks for, or ``None`` for the model's own.
+
+    The built-in model's policy with the crop side ``input_size`` and the short side before
+    the crop scaled in proportion (256/224 → round(input_size · 256 / 224)).
+
+    Raises:
+        ConfigError: ``input_size`` with a model that is not built in (an ``.onnx`` file's
+            input size is fixed by the file).
+    """
+    if config.input_size is None:
+        return None
+    if config.name not in BUILTIN_MODELS:
+        raise ConfigError(
+            f"model.input_size applies to the built-in models {BUILTIN_MODELS}, "
+            f"not to {config.name!r}"
+        )
+    default = builtin_spec(config.name).preprocessing
+    scale = default.resize_size / default.input_size
+    return dataclasses.replace(
+        default, input_size=config.input_size, resize_size=round(config.input_size * scale)
     )
 
 

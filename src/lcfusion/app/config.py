@@ -8,6 +8,7 @@ A detector settings file (every key optional; shown with its defaults)::
       backend: auto                # auto (ONNX Runtime when installed) | torch | onnx
       threads: null                # inference threads (null: the backend's default)
       weights: null                # a state-dict file replacing the built-in weights
+      input_size: null             # network input side, px (null: the model's, 224)
     pipeline:
       selection: closest           # closest | all
       voting: cumulative           # cumulative | simple
@@ -18,6 +19,7 @@ A detector settings file (every key optional; shown with its defaults)::
       clustering: {eps_m: 0.1, min_samples: 3, features: thesis}
       proposals: {heights: [1.0, 1.5, 2.0], height_unit: width, anchor: floor,
                   laser_height_m: 0.3}
+      reuse: {enabled: false, max_motion_m: 0.05, max_age_s: 1.0}
 
 :func:`load_config` reads any such model; other application settings (bag runs, missions)
 reuse it with their own pydantic schema.
@@ -57,6 +59,10 @@ class ModelConfig(BaseModel):
         backend: ``"auto"``, ``"torch"`` or ``"onnx"``.
         threads: inference threads, or ``None`` for the backend's default.
         weights: a state-dict file replacing a built-in model's weights, or ``None``.
+        input_size: side of the square network input, pixels, replacing a built-in model's
+            (224); the short side before the centre crop scales with it (256/224). Smaller
+            is faster and changes predictions: measured in ``docs/performance.md`` (e.g. 160
+            for the all-objects mode). ``None`` keeps the model's.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -66,6 +72,7 @@ class ModelConfig(BaseModel):
     backend: Literal["auto", "torch", "onnx"] = "auto"
     threads: int | None = Field(default=None, ge=1)
     weights: Path | None = None
+    input_size: int | None = Field(default=None, ge=32)
 
 
 class DetectorConfig(BaseModel):

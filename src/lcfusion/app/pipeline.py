@@ -3,10 +3,21 @@
 Stages, each a pure core function except the classifier, which is a port::
 
     localise (scan → clusters) → select (closest | all) → propose_boxes (per cluster)
-      → crop_boxes (views, no copy) → Classifier.classify (ONE batch for every box of every
-      selected cluster) → vote (per cluster) → filter (labels of interest, minimum score)
+      → crop_boxes (views, no copy) → Classifier.classify (ONE batch for every distinct box
+      of every selected cluster) → vote (per cluster) → filter (labels of interest, minimum
+      score)
 
 A frame makes at most one ``classify`` call: none when no selected cluster has a box in view.
+
+Optional reuse of classification (``PipelineConfig.reuse``, off by default): a selected
+cluster whose boxes are identical to those of a cluster of the previous frame, whose centroid
+lies less than ``reuse.max_motion_m`` from where that cluster was classified, and whose cached
+predictions are at most ``reuse.max_age_s`` old (scan stamps), takes those predictions
+instead of being classified again; when every selected cluster hits, the frame makes no
+``classify`` call. Voting then sees the same predictions as in the frame that computed them,
+so a detection differs from what a fresh classification would give only through what
+changed inside the unchanged boxes (lighting, a person passing behind) during at most
+``max_age_s``. ``docs/performance.md`` gives the measured effect.
 Every stage is timed (milliseconds, :func:`time.perf_counter`); ``timing_ms`` holds the keys
 ``localise``, ``select``, ``proposals``, ``crop``, ``classify``, ``vote`` and ``total``, so
 the overhead outside the network is ``total − classify``.
@@ -40,7 +51,13 @@ from lcfusion.core.types import (
 from lcfusion.core.voting import VotingScheme, vote
 from lcfusion.errors import ClassifierError, ConfigError, ImageError
 
-__all__ = ["TIMING_STAGES", "DetectionPipeline", "FrameResult", "PipelineConfig"]
+__all__ = [
+    "TIMING_STAGES",
+    "DetectionPipeline",
+    "FrameResult",
+    "PipelineConfig",
+    "ReuseConfig",
+]
 
 #: The keys of :attr:`FrameResult.timing_ms`, in pipeline order.
 TIMING_STAGES: tuple[str, ...] = (
@@ -52,6 +69,26 @@ TIMING_STAGES: tuple[str, ...] = (
     "vote",
     "total",
 )
+
+
+class ReuseConfig(BaseModel):
+    """Reuse of a static cluster's classification across frames (see the module docstring).
+
+    Attributes:
+        enabled: off by default: every frame classifies every selected cluster.
+        max_motion_m: largest centroid displacement (laser frame, metres) from where the
+            cached cluster was classified for which a cluster counts as the same, unmoved
+            object (its boxes must also be identical).
+        max_age_s: predictions older than this (seconds of scan stamps since the frame that
+            classified them) are recomputed, so a static object is re-classified at least
+            every ``max_age_s``.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    enabled: bool = False
+    max_motion_m: float = Field(default=0.05, gt=0.0)
+    max_age_s: float = Field(default=1.0, ge=0.0)
 
 
 class PipelineConfig(BaseModel):
@@ -69,6 +106,7 @@ class PipelineConfig(BaseModel):
             are sums over the boxes, so they range over [0, n_boxes]).
         scan_z_m: height of the scan plane in the laser frame, metres (0 for a frame at the
             laser itself).
+        reuse: reuse of an unmoved cluster's classification (off by default).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -81,6 +119,7 @@ class PipelineConfig(BaseModel):
     interest_labels: tuple[str, ...] = ()
     min_score: float = Field(default=0.0, ge=0.0)
     scan_z_m: float = 0.0
+    reuse: ReuseConfig = ReuseConfig()
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,6 +133,7 @@ class FrameResult:
         detections: the kept detections, in the order of ``selected``.
         timing_ms: milliseconds per stage (see :data:`TIMING_STAGES`).
         n_forward_passes: classifier calls made for this frame (0 or 1).
+        n_reused: selected clusters whose predictions came from the reuse cache.
     """
 
     stamp_s: float
@@ -102,6 +142,7 @@ class FrameResult:
     detections: list[Detection]
     timing_ms: dict[str, float] = field(default_factory=dict)
     n_forward_passes: int = 0
+    n_reused: int = 0
 
     def to_dict(self) -> dict[str, object]:
         """The JSON-ready record: ``{"stamp", "clusters", "detections", "timing_ms"}``.
@@ -133,6 +174,20 @@ class _Stopwatch:
         return {stage: self.laps.get(stage, 0.0) for stage in TIMING_STAGES}
 
 
+@dataclass(frozen=True, eq=False)
+class _Classified:
+    """A cluster's classification kept for reuse: where it was, its boxes, its predictions."""
+
+    centroid_laser_m: tuple[float, float, float]
+    boxes: tuple[tuple[int, int, int, int], ...]
+    predictions: tuple[Prediction, ...]
+    stamp_s: float
+
+
+def _box_key(boxes: Sequence[BoxProposal]) -> tuple[tuple[int, int, int, int], ...]:
+    return tuple((b.x0, b.y0, b.x1, b.y1) for b in boxes)
+
+
 class DetectionPipeline:
     """Laser-camera detection for one calibrated rig (camera model + laser→camera extrinsic).
 
@@ -157,6 +212,7 @@ class DetectionPipeline:
         self._camera = camera
         self._extrinsic = extrinsic
         self._config = config if config is not None else PipelineConfig()
+        self._previous: list[_Classified] = []
         known = set(classifier.labels)
         unknown = [label for label in self._config.interest_labels if label not in known]
         if known and unknown:
@@ -184,6 +240,10 @@ class DetectionPipeline:
     def config(self) -> PipelineConfig:
         """The pipeline settings."""
         return self._config
+
+    def forget_classifications(self) -> None:
+        """Empty the reuse cache: the next frame classifies every selected cluster."""
+        self._previous = []
 
     def check_image(self, image: UInt8Image) -> None:
         """Raise :class:`ImageError` unless ``image`` is uint8 RGB of the camera's size."""
@@ -228,23 +288,100 @@ class DetectionPipeline:
             for cluster in selected
         ]
         watch.lap("proposals")
-        all_boxes = [box for boxes in boxes_per_cluster for box in boxes]
-        crops = crop_boxes(image, all_boxes)
+        reused = self._reusable(scan.stamp_s, selected, boxes_per_cluster)
+        # Identical boxes (e.g. tall boxes clamped at the image's top edge) are the same crop:
+        # each distinct box is classified once.
+        distinct: dict[tuple[int, int, int, int], int] = {}
+        slots = [
+            distinct.setdefault((box.x0, box.y0, box.x1, box.y1), len(distinct))
+            for boxes, hit in zip(boxes_per_cluster, reused, strict=True)
+            if hit is None
+            for box in boxes
+        ]
+        crops = crop_boxes(image, [BoxProposal(*key) for key in distinct])
         watch.lap("crop")
-        predictions: list[Prediction] = []
+        fresh: list[Prediction] = []
         n_passes = 0
         if crops:
-            predictions = self._classifier.classify(crops, top_k=config.top_k)
+            unique = self._classifier.classify(crops, top_k=config.top_k)
             n_passes = 1
-            if len(predictions) != len(crops):
+            if len(unique) != len(crops):
                 raise ClassifierError(
-                    f"classifier {self._classifier.name!r} returned {len(predictions)} "
+                    f"classifier {self._classifier.name!r} returned {len(unique)} "
                     f"predictions for {len(crops)} crops"
                 )
+            fresh = [unique[slot] for slot in slots]
         watch.lap("classify")
+        predictions = self._merge(scan.stamp_s, selected, boxes_per_cluster, reused, fresh)
         detections = self._vote_all(selected, boxes_per_cluster, predictions)
         watch.lap("vote")
-        return FrameResult(scan.stamp_s, clusters, selected, detections, watch.finish(), n_passes)
+        n_reused = sum(hit is not None for hit in reused)
+        return FrameResult(
+            scan.stamp_s, clusters, selected, detections, watch.finish(), n_passes, n_reused
+        )
+
+    def _reusable(
+        self,
+        stamp_s: float,
+        selected: Sequence[Cluster],
+        boxes_per_cluster: Sequence[Sequence[BoxProposal]],
+    ) -> list[_Classified | None]:
+        """Per selected cluster, the previous frame's classification it may reuse, or None.
+
+        A hit needs: reuse enabled, boxes identical to the cached cluster's, a centroid
+        within ``max_motion_m`` of where it was classified, and an age in [0, max_age_s].
+        Each cached entry serves at most one cluster. Clusters without boxes never hit
+        (they are not classified).
+        """
+        reuse = self._config.reuse
+        hits: list[_Classified | None] = [None] * len(selected)
+        if not reuse.enabled or not self._previous:
+            return hits
+        free = list(self._previous)
+        limit = reuse.max_motion_m * reuse.max_motion_m
+        for index, (cluster, boxes) in enumerate(zip(selected, boxes_per_cluster, strict=True)):
+            if not boxes:
+                continue
+            key = _box_key(boxes)
+            x, y, z = cluster.centroid_laser_m.tolist()
+            for entry in free:
+                age = stamp_s - entry.stamp_s
+                ex, ey, ez = entry.centroid_laser_m
+                moved = (x - ex) ** 2 + (y - ey) ** 2 + (z - ez) ** 2
+                if entry.boxes == key and moved < limit and 0.0 <= age <= reuse.max_age_s:
+                    hits[index] = entry
+                    free.remove(entry)
+                    break
+        return hits
+
+    def _merge(
+        self,
+        stamp_s: float,
+        selected: Sequence[Cluster],
+        boxes_per_cluster: Sequence[Sequence[BoxProposal]],
+        reused: Sequence[_Classified | None],
+        fresh: Sequence[Prediction],
+    ) -> list[Prediction]:
+        """Every box's prediction in pipeline order (cached or fresh); refreshes the cache."""
+        predictions: list[Prediction] = []
+        cache: list[_Classified] = []
+        start = 0
+        for cluster, boxes, hit in zip(selected, boxes_per_cluster, reused, strict=True):
+            if hit is not None:
+                # Unchanged: the entry keeps where and when the cluster was classified.
+                mine: Sequence[Prediction] = hit.predictions
+                entry = hit
+            else:
+                mine = fresh[start : start + len(boxes)]
+                start += len(boxes)
+                x, y, z = cluster.centroid_laser_m.tolist()
+                entry = _Classified((x, y, z), _box_key(boxes), tuple(mine), stamp_s)
+            predictions.extend(mine)
+            if boxes:
+                cache.append(entry)
+        if self._config.reuse.enabled:
+            self._previous = cache
+        return predictions
 
     def __call__(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:
         """Same as :meth:`detect`."""

@@ -27,13 +27,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from enum import Enum
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from lcfusion.core.fast_dbscan import breakpoint_labels, fast_dbscan_labels
-from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
+from lcfusion.core.geometry import (
+    beam_table,
+    project_points,
+    project_undistorted,
+    scan_arrays,
+)
 from lcfusion.core.types import (
     BoolArray,
     CameraModel,
@@ -91,14 +97,26 @@ def cluster_features(
     points: LaserPoints, points_camera_m: FloatArray, features: str, convention: str
 ) -> FloatArray:
     """(N, 2) DBSCAN features for the points, metres (see the module docstring)."""
+    return _features(points.xyz_m, points.ranges_m, points_camera_m, features, convention)
+
+
+def _features(
+    xyz_m: FloatArray,
+    ranges_m: FloatArray,
+    points_camera_m: FloatArray,
+    features: str,
+    convention: str,
+) -> FloatArray:
     if features == "xy":
-        return np.ascontiguousarray(points.xyz_m[:, :2])
+        return np.ascontiguousarray(xyz_m[:, :2])
     if features == "thesis":
+        result = np.empty((ranges_m.size, 2))
         if ProjectionConvention(convention) is ProjectionConvention.THESIS:
-            lateral = points_camera_m[:, 1]
+            result[:, 0] = points_camera_m[:, 1]
         else:
-            lateral = -points_camera_m[:, 0]
-        return np.stack([lateral, points.ranges_m], axis=1)
+            np.negative(points_camera_m[:, 0], out=result[:, 0])
+        result[:, 1] = ranges_m
+        return result
     raise ClusteringError(f"unknown feature set '{features}', expected 'thesis' or 'xy'")
 
 
@@ -145,48 +163,124 @@ def cluster_labels(features: FloatArray, config: ClusteringConfig) -> IntArray:
     return dbscan_labels(features, config.eps_m, config.min_samples, config.algorithm)
 
 
-def _segment_statistics(
+def _segment_medians(
     values: FloatArray, mask: BoolArray, segment: IntArray, n_segments: int
-) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
-    """Per segment, over the ``values`` where ``mask``: median, minimum, maximum, presence.
+) -> tuple[list[float], list[bool]]:
+    """Per segment, the median of the ``values`` where ``mask``, and whether there is one.
 
     ``segment`` names each value's segment (0 … n_segments − 1). One lexsort orders the
     values within their segments; the median is the middle value, or the mean (a + b) / 2 of
     the two middle ones, exactly as ``np.median`` computes it. Entries of absent segments are
     meaningless.
     """
-    chosen = np.flatnonzero(mask)
-    counts = np.bincount(segment[chosen], minlength=n_segments)
-    present: BoolArray = counts > 0
+    chosen = mask.nonzero()[0]
+    in_segment = segment[chosen]
+    counts = np.bincount(in_segment, minlength=n_segments)
+    present: list[bool] = (counts > 0).tolist()
     if chosen.size == 0:
-        nothing = np.zeros(n_segments)
-        return nothing, nothing, nothing, present
+        return [0.0] * n_segments, present
     kept = values[chosen]
-    ordered = kept[np.lexsort((kept, segment[chosen]))]
-    first = np.cumsum(counts) - counts
+    ordered = kept[np.lexsort((kept, in_segment))]
+    first = counts.cumsum() - counts
     last = ordered.size - 1
     # Absent segments index first − 1 ≥ −1 or beyond the end: clipped, then ignored.
     low = ordered[np.minimum(first + (counts - 1) // 2, last)]
     high = ordered[np.minimum(first + counts // 2, last)]
-    medians: FloatArray = (low + high) / 2
-    minima: FloatArray = ordered[np.minimum(first, last)]
-    maxima: FloatArray = ordered[np.minimum(first + counts - 1, last)]
-    return medians, minima, maxima, present
+    medians: list[float] = ((low + high) / 2).tolist()
+    return medians, present
 
 
-def _extreme_bearings(
-    bearings_rad: FloatArray, grouped_bearings: FloatArray, starts: IntArray, ends: IntArray
+def _bearing_order(bearings_rad: FloatArray) -> int:
+    """+1 when the bearings increase strictly, −1 when they decrease strictly, else 0."""
+    if bearings_rad.size < 2:
+        return 1
+    if (bearings_rad[1:] > bearings_rad[:-1]).all():
+        return 1
+    if (bearings_rad[1:] < bearings_rad[:-1]).all():
+        return -1
+    return 0
+
+
+@lru_cache(maxsize=32)
+def _scan_bearing_order(angle_min_rad: float, angle_increment_rad: float, n_beams: int) -> int:
+    """:func:`_bearing_order` of a whole scan geometry: it holds for every subset of beams."""
+    return _bearing_order(beam_table(angle_min_rad, angle_increment_rad, n_beams)[0])
+
+
+def _extreme_positions(
+    grouped_bearings: FloatArray, starts: IntArray, ends: IntArray
 ) -> tuple[IntArray, IntArray]:
-    """Positions (in grouped order) of each cluster's first argmin and first argmax bearing."""
-    step = np.diff(bearings_rad)
-    # Members keep their point order, so with monotonic bearings the extremes are the ends.
-    if np.all(step > 0.0):
-        return starts, ends - 1
-    if np.all(step < 0.0):
-        return ends - 1, starts
-    lowest = [s + int(np.argmin(grouped_bearings[s:e])) for s, e in zip(starts, ends, strict=True)]
-    highest = [s + int(np.argmax(grouped_bearings[s:e])) for s, e in zip(starts, ends, strict=True)]
+    """Positions (grouped order) of each cluster's first argmin and first argmax bearing."""
+    bounds = zip(starts.tolist(), ends.tolist(), strict=True)
+    lowest, highest = [], []
+    for s, e in bounds:
+        lowest.append(s + int(np.argmin(grouped_bearings[s:e])))
+        highest.append(s + int(np.argmax(grouped_bearings[s:e])))
     return np.asarray(lowest, dtype=np.int64), np.asarray(highest, dtype=np.int64)
+
+
+def _pixel_summaries(
+    points_camera_m: FloatArray,
+    grouped: IntArray,
+    starts: IntArray,
+    sizes: IntArray,
+    camera: CameraModel | None,
+    convention: ProjectionConvention,
+) -> tuple[list[tuple[float, float] | None], list[float | None], list[float | None]]:
+    """Per cluster: pixel span and median row (pixels) over its points in the image, median
+    depth (metres) over its points in front; ``None`` where there are none (or no camera).
+    """
+    n_clusters = starts.size
+    spans: list[tuple[float, float] | None] = [None] * n_clusters
+    rows: list[float | None] = [None] * n_clusters
+    depths: list[float | None] = [None] * n_clusters
+    if camera is not None:
+        fast = project_undistorted(points_camera_m, camera, convention)
+        if fast is None:
+            projection = project_points(points_camera_m, camera, convention)
+            uv, depth, front, inside = (
+                projection.uv_px,
+                projection.depth_m,
+                projection.in_front,
+                projection.in_image,
+            )
+        else:
+            uv, depth, front, inside = fast
+        visible = inside[grouped]
+        uv_grouped = uv.take(grouped, axis=0)  # take: far cheaper than [rows] on 2-D
+        u = uv_grouped[:, 0]
+        u_min = np.minimum.reduceat(np.where(visible, u, np.inf), starts).tolist()
+        u_max = np.maximum.reduceat(np.where(visible, u, -np.inf), starts).tolist()
+        segment = np.arange(n_clusters).repeat(sizes)
+        # Depth (over points in front) and row (over points in the image) of every cluster
+        # in one pass: two blocks of segments.
+        medians, present = _segment_medians(
+            np.concatenate((depth[grouped], uv_grouped[:, 1])),
+            np.concatenate((front[grouped], visible)),
+            np.concatenate((segment, segment + n_clusters)),
+            2 * n_clusters,
+        )
+        for index in range(n_clusters):
+            if present[index]:
+                depths[index] = medians[index]
+            if present[n_clusters + index]:
+                rows[index] = medians[n_clusters + index]
+                spans[index] = (u_min[index], u_max[index])
+    return spans, rows, depths
+
+
+def _new_cluster(**fields: object) -> Cluster:
+    """A :class:`Cluster` from already validated fields, without the dataclass ``__init__``.
+
+    ``Cluster`` has no ``__post_init__`` (nothing to validate); filling ``__dict__`` at once
+    costs a fraction of the frozen dataclass' per-field ``object.__setattr__`` calls.
+    """
+    cluster = object.__new__(Cluster)
+    cluster.__dict__.update(fields)
+    return cluster
+
+
+_NO_SEGMENT_START = np.zeros(1, dtype=np.int64)
 
 
 def summarise_clusters(
@@ -203,67 +297,73 @@ def summarise_clusters(
     for all clusters at once (one sort of the points by label); each cluster's arrays are
     read-only views, in point order, of one grouped copy.
     """
-    labels = np.asarray(labels)
-    member = np.flatnonzero(labels >= 0)
+    return _summarise(
+        points.xyz_m,
+        points.beam_index,
+        points.ranges_m,
+        points.bearings_rad,
+        np.asarray(points_camera_m, dtype=np.float64),
+        np.asarray(labels),
+        camera,
+        ProjectionConvention(convention),
+        _bearing_order(points.bearings_rad),
+    )
+
+
+def _summarise(
+    xyz_m: FloatArray,
+    beam_index: IntArray,
+    ranges_m: FloatArray,
+    bearings_rad: FloatArray,
+    points_camera_m: FloatArray,
+    labels: IntArray,
+    camera: CameraModel | None,
+    convention: ProjectionConvention,
+    bearing_order: int,
+) -> list[Cluster]:
+    """:func:`summarise_clusters` on plain arrays; ``bearing_order`` from :func:`_bearing_order`."""
+    member = (labels >= 0).nonzero()[0]
     if member.size == 0:
         return []
-    grouped = member[np.argsort(labels[member], kind="stable")]
+    grouped = member[labels[member].argsort(kind="stable")]
     grouped_labels = labels[grouped]
-    new = np.empty(grouped.size, dtype=np.bool_)
-    new[0] = True
-    np.not_equal(grouped_labels[1:], grouped_labels[:-1], out=new[1:])
-    starts = np.flatnonzero(new)
+    starts = np.concatenate(
+        (_NO_SEGMENT_START, (grouped_labels[1:] != grouped_labels[:-1]).nonzero()[0] + 1)
+    )
     ends = np.append(starts[1:], grouped.size)
     sizes = ends - starts
-    n_clusters = starts.size
-    xyz = points.xyz_m[grouped]
-    camera_xyz = np.asarray(points_camera_m, dtype=np.float64)[grouped]
-    beams = points.beam_index[grouped]
+    # ``take`` along axis 0: the same rows as ``array[grouped]`` at a fraction of the cost.
+    xyz = xyz_m.take(grouped, axis=0)
+    camera_xyz = points_camera_m.take(grouped, axis=0)
+    beams = beam_index[grouped]
     for array in (xyz, camera_xyz, beams):
         array.setflags(write=False)
-    bearings = points.bearings_rad[grouped]
-    nearest = np.minimum.reduceat(points.ranges_m[grouped], starts)
+    bearings = bearings_rad[grouped]
+    nearest = np.minimum.reduceat(ranges_m[grouped], starts)
     # reduceat sums in another order than ``mean(axis=0)``: equal to within rounding.
     centroids = np.add.reduceat(xyz, starts, axis=0) / sizes[:, None]
     centroids.setflags(write=False)
-    first, last = _extreme_bearings(points.bearings_rad, bearings, starts, ends)
-    chord = xyz[last, :2] - xyz[first, :2]
+    # Members keep their point order, so with monotonic bearings the extremes are the ends.
+    if bearing_order > 0:
+        first, last = starts, ends - 1
+    elif bearing_order < 0:
+        first, last = ends - 1, starts
+    else:
+        first, last = _extreme_positions(bearings, starts, ends)
+    chord = xyz.take(last, axis=0)[:, :2] - xyz.take(first, axis=0)[:, :2]
     widths = np.sqrt(chord[:, 0] * chord[:, 0] + chord[:, 1] * chord[:, 1])
-    bearing_first, bearing_last = bearings[first], bearings[last]
-    spans: list[tuple[float, float] | None] = [None] * n_clusters
-    rows: list[float | None] = [None] * n_clusters
-    depths: list[float | None] = [None] * n_clusters
-    if camera is not None:
-        projection = project_points(np.asarray(points_camera_m), camera, convention)
-        segment = np.cumsum(new) - 1
-        # Depth (over points in front), row and column (over points in the image) of every
-        # cluster in one pass: three blocks of segments.
-        front = projection.in_front[grouped]
-        visible = projection.in_image[grouped]
-        uv = projection.uv_px[grouped]
-        medians, minima, maxima, present = _segment_statistics(
-            np.concatenate([projection.depth_m[grouped], uv[:, 1], uv[:, 0]]),
-            np.concatenate([front, visible, visible]),
-            np.concatenate([segment, segment + n_clusters, segment + 2 * n_clusters]),
-            3 * n_clusters,
-        )
-        median_list, present_list = medians.tolist(), present.tolist()
-        u_min, u_max = minima[2 * n_clusters :].tolist(), maxima[2 * n_clusters :].tolist()
-        for index in range(n_clusters):
-            if present_list[index]:
-                depths[index] = median_list[index]
-            if present_list[n_clusters + index]:
-                rows[index] = median_list[n_clusters + index]
-                spans[index] = (u_min[index], u_max[index])
-    nearest_list, first_list = nearest.tolist(), bearing_first.tolist()
-    last_list, width_list = bearing_last.tolist(), widths.tolist()
+    spans, rows, depths = _pixel_summaries(
+        points_camera_m, grouped, starts, sizes, camera, convention
+    )
+    nearest_list, first_list = nearest.tolist(), bearings[first].tolist()
+    last_list, width_list = bearings[last].tolist(), widths.tolist()
     start_list, end_list = starts.tolist(), ends.tolist()
     clusters: list[Cluster] = []
     # Nearest first; ties by the first bearing, then by label (a stable sort, as before).
-    for label, index in enumerate(np.lexsort((bearing_first, nearest)).tolist()):
+    for label, index in enumerate(np.lexsort((bearings[first], nearest)).tolist()):
         s, e = start_list[index], end_list[index]
         clusters.append(
-            Cluster(
+            _new_cluster(
                 label=label,
                 points_laser_m=xyz[s:e],
                 points_camera_m=camera_xyz[s:e],
@@ -281,6 +381,11 @@ def summarise_clusters(
     return clusters
 
 
+#: Defaults of :func:`localise`, built once (pydantic and Transform3D validate on creation).
+_DEFAULT_CONFIG = ClusteringConfig()
+_LASER_AS_CAMERA = Extrinsic.thesis((0.0, 0.0, 0.0))
+
+
 def localise(
     scan: LaserScan,
     extrinsic: Extrinsic | None = None,
@@ -294,13 +399,17 @@ def localise(
     convention (lateral coordinate = laser Y), which is what a localisation-only run needs.
     Without a camera the clusters carry no pixel span.
     """
-    config = config or ClusteringConfig()
-    extrinsic = extrinsic or Extrinsic.thesis((0.0, 0.0, 0.0))
-    points = scan_to_points(scan, z_m=z_m)
-    points_camera = laser_to_camera(points.xyz_m, extrinsic)
-    features = cluster_features(points, points_camera, config.features, extrinsic.convention)
+    config = config if config is not None else _DEFAULT_CONFIG
+    extrinsic = extrinsic if extrinsic is not None else _LASER_AS_CAMERA
+    xyz, beams, ranges, bearings = scan_arrays(scan, z_m)
+    points_camera = extrinsic.laser_to_camera.apply(xyz)
+    convention = ProjectionConvention(extrinsic.convention)
+    features = _features(xyz, ranges, points_camera, config.features, convention)
     labels = cluster_labels(features, config)
-    return summarise_clusters(points, points_camera, labels, camera, extrinsic.convention)
+    order = _scan_bearing_order(scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams)
+    return _summarise(
+        xyz, beams, ranges, bearings, points_camera, labels, camera, convention, order
+    )
 
 
 def select_clusters(

@@ -7,11 +7,12 @@ about 10× faster for a 361-beam scan (``docs/performance.md``).
 
 Neighbourhoods use the distance scikit-learn's kd-tree and ball-tree compare:
 ``(x_i0 − x_j0)² + (x_i1 − x_j1)² + … ≤ eps²`` in float64, the point itself included. Candidate
-pairs come from a uniform grid of ``eps``-sized cells over the first two feature axes (points
-sorted by cell; two ``searchsorted`` calls give every point's candidate ranges; a scan's few
-hundred points make a few thousand candidates), or for one-dimensional features from a
-sort-and-sweep. Both only *propose* candidates, with margins that provably cover float
-rounding; membership is decided by the exact test above.
+pairs come from a sort-and-sweep along axis 1 (for the thesis features, the range: a scan's
+few hundred points make a few thousand candidates) when it proposes at most 16 candidates
+per point, else from a uniform grid of ``eps``-sized cells over the first two feature axes
+(points sorted by cell; ``searchsorted`` gives every point's candidate ranges); for
+one-dimensional features from a sweep along axis 0. Both only *propose* candidates, with
+margins that provably cover float rounding; membership is decided by the exact test above.
 
 Labels follow scikit-learn's ``dbscan_inner``, which expands clusters depth-first from core
 points in index order: cluster ``k`` is the one whose lowest-index core point is the
@@ -33,6 +34,7 @@ along an axis, or on a dyadic grid) agree.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -53,7 +55,7 @@ def _check(features: FloatArray, eps: float) -> FloatArray:
     x = np.asarray(features, dtype=np.float64)
     if x.ndim != 2 or x.shape[1] == 0:
         raise ClusteringError(f"features must be (N, D) with D >= 1, got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         raise ClusteringError("features contain NaN or inf; drop invalid beams first")
     return np.ascontiguousarray(x)
 
@@ -76,28 +78,42 @@ def _squared_distances(x: FloatArray, i: IntArray, j: IntArray) -> FloatArray:
 def _expand(lo: IntArray, hi: IntArray, owner: IntArray) -> tuple[IntArray, IntArray]:
     """All (owner[k], m) for m in [lo[k], hi[k]) — ragged ranges flattened with numpy."""
     length = hi - lo
-    ends = np.cumsum(length)
+    ends = length.cumsum()
     total = int(ends[-1])
-    first = np.repeat(owner, length)
-    second = np.arange(total, dtype=np.int64) + np.repeat(lo - (ends - length), length)
+    first = owner.repeat(length)
+    second = np.arange(total, dtype=np.int64) + (lo - (ends - length)).repeat(length)
     return first, second
 
 
-def _sweep_candidates(x: FloatArray, eps: float) -> tuple[IntArray, IntArray, IntArray]:
-    """Sort along axis 0; candidate pairs (p, q), p < q sorted positions, and the order.
+def _sweep_windows(values: FloatArray, eps: float) -> tuple[IntArray, IntArray, IntArray]:
+    """Sort ``values``; the order and, per sorted position p, the window [lo, hi) of q > p.
 
     A neighbour has fl((v_q − v_p)²) ≤ fl(eps²), hence v_q − v_p ≤ eps(1 + u)² in exact
     arithmetic (u = 2⁻⁵³); searching for v_p + eps + slack with slack = 1e-15 (eps + max|v|)
     ≥ 8u (eps + max|v|) keeps every such q inside the window despite the rounding of the sum.
     """
-    values = x[:, 0]
-    order = np.argsort(values, kind="stable")
+    order = values.argsort(kind="stable")
     ordered = values[order]
     slack = _SLACK * (eps + max(abs(float(ordered[0])), abs(float(ordered[-1]))))
-    hi = np.searchsorted(ordered, ordered + (eps + slack), side="right")
-    position = np.arange(1, values.size + 1, dtype=np.int64)
-    first, second = _expand(position, hi, position - 1)
+    hi = ordered.searchsorted(ordered + (eps + slack), side="right")
+    return order, _positions(values.size)[1:], hi
+
+
+def _sweep_candidates(
+    x: FloatArray, eps: float, axis: int = 0
+) -> tuple[IntArray, IntArray, IntArray]:
+    """Sort along ``axis``; candidate pairs (p, q), p < q sorted positions, and the order."""
+    order, lo, hi = _sweep_windows(x[:, axis], eps)
+    first, second = _expand(lo, hi, lo - 1)
     return order, first, second
+
+
+@lru_cache(maxsize=16)
+def _positions(n: int) -> IntArray:
+    """0, 1, …, n (read-only, cached per n)."""
+    positions = np.arange(n + 1, dtype=np.int64)
+    positions.setflags(write=False)
+    return positions
 
 
 def _grid_candidates(x: FloatArray, eps: float) -> tuple[IntArray, IntArray, IntArray]:
@@ -137,8 +153,9 @@ def neighbour_pairs(
         eps: neighbourhood radius, > 0.
         method: ``"grid"`` (eps-sized cells over axes 0 and 1), ``"sweep"`` (sort along
             axis 0 and search a window of eps: fast when points spread along axis 0, quadratic
-            when they line up across it), or ``"auto"`` (the grid for D ≥ 2, the sweep for
-            D = 1). All give the same pairs.
+            when they line up across it), or ``"auto"`` (for D ≥ 2 a sweep along axis 1 when
+            it proposes at most 16 candidates per point, else the grid; the sweep for D = 1).
+            All give the same pairs.
 
     Returns:
         (i, j) int64 arrays of original indices with i ≠ j; each pair appears once, in no
@@ -150,17 +167,29 @@ def neighbour_pairs(
     return _pairs(_check(features, eps), eps, method)
 
 
+#: "auto" sweeps along axis 1 (a scan's range, for the thesis features) when that proposes
+#: at most this many candidates per point; otherwise (e.g. a room at constant range) the grid.
+_SWEEP_CANDIDATES_PER_POINT = 16
+
+
 def _pairs(x: FloatArray, eps: float, method: str) -> tuple[IntArray, IntArray]:
-    if x.shape[0] < 2:
+    n = x.shape[0]
+    if n < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     if method == "sweep" or x.shape[1] == 1:
         order, first, second = _sweep_candidates(x, eps)
-    else:
+    elif method == "grid":
         order, first, second = _grid_candidates(x, eps)
+    else:
+        order, lo, hi = _sweep_windows(x[:, 1], eps)
+        if int((hi - lo).sum()) <= _SWEEP_CANDIDATES_PER_POINT * n:
+            first, second = _expand(lo, hi, lo - 1)
+        else:
+            order, first, second = _grid_candidates(x, eps)
     # Distances in sorted order (contiguous gathers); only the kept pairs are mapped back.
-    ordered = x[order]
-    keep = np.flatnonzero(_squared_distances(ordered, first, second) <= eps * eps)
+    ordered = x.take(order, axis=0)
+    keep = (_squared_distances(ordered, first, second) <= eps * eps).nonzero()[0]
     return order[first[keep]], order[second[keep]]
 
 
@@ -172,13 +201,15 @@ def _components(core: BoolArray, i: IntArray, j: IntArray) -> IntArray:
     min-label propagation with pointer jumping (a label only ever points to a lower run of
     the same component, so the fixed point is each component's lowest run).
     """
-    rank = np.cumsum(core) - 1  # position of each core point among the core points
+    rank = core.cumsum() - 1  # position of each core point among the core points
     ri, rj = rank[i], rank[j]
+    step = ri - rj
     chained = np.zeros(int(rank[-1]) + 1, dtype=np.bool_)
-    chained[np.maximum(ri, rj)[np.abs(ri - rj) == 1]] = True
-    run = np.cumsum(~chained) - 1  # run number of each core point
+    chained[ri[step == 1]] = True
+    chained[rj[step == -1]] = True
+    run = (~chained).cumsum() - 1  # run number of each core point
     ra, rb = run[ri], run[rj]
-    across = np.flatnonzero(ra != rb)
+    across = (ra != rb).nonzero()[0]
     if across.size == 0:
         return run
     ra, rb = ra[across], rb[across]
@@ -210,24 +241,24 @@ def fast_dbscan_labels(features: FloatArray, eps: float, min_samples: int) -> In
         raise ClusteringError(f"min_samples must be at least 1, got {min_samples}")
     x = _check(features, eps)
     n = x.shape[0]
-    labels = np.full(n, -1, dtype=np.int64)
+    labels = np.empty(n, dtype=np.int64)
+    labels.fill(-1)
     i, j = _pairs(x, eps, "auto")
-    both_ends = np.concatenate([i, j])
     # A point's neighbourhood counts itself, as scikit-learn's does.
-    core = np.bincount(both_ends, minlength=n) >= min_samples - 1
-    if not np.any(core):
+    core = np.bincount(i, minlength=n) + np.bincount(j, minlength=n) >= min_samples - 1
+    if not core.any():
         return labels
-    core_ends = core[both_ends]
-    core_i, core_j = core_ends[: i.size], core_ends[i.size :]
+    core_i, core_j = core[i], core[j]
     both = core_i & core_j
     labels[core] = _components(core, i[both], j[both])
-    one = np.flatnonzero(core_i != core_j)
+    one = (core_i != core_j).nonzero()[0]
     if one.size:
         # Border points: the lowest cluster number among their core neighbours, which is the
         # first cluster scikit-learn's index-ordered expansion reaches them from.
         bi, bj, from_i = i[one], j[one], core_i[one]
         border = np.where(from_i, bj, bi)
-        best = np.full(n, n, dtype=np.int64)
+        best = np.empty(n, dtype=np.int64)
+        best.fill(n)
         np.minimum.at(best, border, labels[np.where(from_i, bi, bj)])
         reached = best < n
         labels[reached] = best[reached]

@@ -32,6 +32,7 @@ from lcfusion.core.types import (
     DistortionModel,
     Extrinsic,
     FloatArray,
+    IntArray,
     LaserPoints,
     LaserScan,
     ProjectionConvention,
@@ -39,10 +40,13 @@ from lcfusion.core.types import (
 
 __all__ = [
     "Projection",
+    "beam_table",
     "distortion_valid_radius",
     "laser_to_camera",
     "optical_from_thesis",
     "project_points",
+    "project_undistorted",
+    "scan_arrays",
     "scan_to_points",
     "valid_beam_mask",
 ]
@@ -59,6 +63,44 @@ def valid_beam_mask(scan: LaserScan) -> BoolArray:
     return mask
 
 
+@lru_cache(maxsize=32)
+def beam_table(
+    angle_min_rad: float, angle_increment_rad: float, n_beams: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Bearing (radians), cosine and sine of every beam of a scan geometry (read-only).
+
+    Computed as ``angle_min + increment · index`` exactly as :meth:`LaserScan.bearings_rad`,
+    so gathering from the table is bit-identical to computing per scan. Cached per geometry.
+    """
+    bearings = angle_min_rad + angle_increment_rad * np.arange(n_beams, dtype=np.float64)
+    table = (bearings, np.cos(bearings), np.sin(bearings))
+    for array in table:
+        array.setflags(write=False)
+    return table
+
+
+def scan_arrays(
+    scan: LaserScan, z_m: float = 0.0
+) -> tuple[FloatArray, IntArray, FloatArray, FloatArray]:
+    """The valid returns of a scan as plain arrays: (xyz_m (N, 3), beam_index, ranges, bearings).
+
+    The same values as :func:`scan_to_points` without building a :class:`LaserPoints`; the
+    cosines and sines of the beam bearings are cached per scan geometry.
+    """
+    r = scan.ranges_m
+    # range_min/max are finite (LaserScan checks), so NaN and ±inf fail one comparison.
+    index = ((r >= scan.range_min_m) & (r <= scan.range_max_m)).nonzero()[0]
+    bearings_all, cos_all, sin_all = beam_table(
+        scan.angle_min_rad, scan.angle_increment_rad, r.size
+    )
+    ranges = r[index]
+    xyz = np.empty((index.size, 3), dtype=np.float64)
+    xyz[:, 0] = ranges * cos_all[index]
+    xyz[:, 1] = ranges * sin_all[index]
+    xyz[:, 2] = z_m
+    return xyz, index, ranges, bearings_all[index]
+
+
 def scan_to_points(scan: LaserScan, z_m: float = 0.0) -> LaserPoints:
     """Convert a scan to Cartesian points in the laser frame (metres).
 
@@ -67,14 +109,7 @@ def scan_to_points(scan: LaserScan, z_m: float = 0.0) -> LaserPoints:
     Invalid beams (NaN, ±inf, outside [range_min, range_max]) are dropped; each kept point
     remembers its beam index.
     """
-    mask = valid_beam_mask(scan)
-    index = np.flatnonzero(mask).astype(np.int64)
-    ranges = scan.ranges_m[index]
-    bearings = scan.angle_min_rad + scan.angle_increment_rad * index.astype(np.float64)
-    xyz = np.empty((index.size, 3), dtype=np.float64)
-    xyz[:, 0] = ranges * np.cos(bearings)
-    xyz[:, 1] = ranges * np.sin(bearings)
-    xyz[:, 2] = z_m
+    xyz, index, ranges, bearings = scan_arrays(scan, z_m)
     return LaserPoints(xyz, index, ranges, bearings, frame=scan.frame_id or "laser")
 
 
@@ -231,6 +266,74 @@ def _inside_image(uv: FloatArray, front: BoolArray, camera: CameraModel) -> Bool
             & (uv[:, 1] < camera.height_px - 0.5)
         )
     return inside
+
+
+def project_undistorted(
+    points_camera_m: FloatArray, camera: CameraModel, convention: ProjectionConvention
+) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray] | None:
+    """:func:`project_points` for a camera without distortion, as plain arrays; else ``None``.
+
+    Returns (uv_px (N, 2), depth_m (N,), in_front (N,), in_image (N,)): for points in front
+    the pixels are bit-for-bit those of :func:`project_points` (the same operations in the
+    same order); for the others they are meaningless (not NaN) and must be masked with
+    ``in_front``. The hot path of :func:`lcfusion.core.clustering.localise`: no
+    :class:`Projection` and no (N, 3) optical copy.
+    """
+    _, k = _pinhole_constants(camera)
+    if k is not None or camera.distortion.size > 8:
+        return None  # distorted, or thin-prism/tilt sized: left to project_points
+    if camera.distortion_model is DistortionModel.EQUIDISTANT:
+        return None
+    pts = points_camera_m
+    if convention == ProjectionConvention.THESIS:  # str enum: "thesis" compares equal too
+        # Optical frame (−Y, −Z, X); the thesis' principal point is reflected (W − cx, H − cy).
+        depth = pts[:, 0]
+        lateral = np.negative(pts[:, 1:3])
+        offset = _thesis_offsets(camera)
+    else:
+        depth = pts[:, 2]
+        lateral = pts[:, 0:2]
+        offset = None
+    front: BoolArray = depth > MIN_DEPTH_M
+    inverse_z = np.divide(1.0, depth, out=np.zeros(depth.size), where=front)
+    uv: FloatArray = lateral * inverse_z[:, None]
+    uv *= _focal(camera)
+    uv += _principal(camera)
+    if offset is not None:
+        uv += offset
+    within = (uv >= -0.5) & (uv < _image_limits(camera))
+    inside: BoolArray = within[:, 0] & within[:, 1] & front
+    return uv, depth, front, inside
+
+
+@lru_cache(maxsize=64)
+def _camera_vectors(camera: CameraModel) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(fx, fy), (cx, cy), (W − 2cx, H − 2cy) and (W − 0.5, H − 0.5) of a camera (read-only)."""
+    vectors = (
+        np.array([camera.fx, camera.fy]),
+        np.array([camera.cx, camera.cy]),
+        np.array([camera.width_px - 2.0 * camera.cx, camera.height_px - 2.0 * camera.cy]),
+        np.array([camera.width_px - 0.5, camera.height_px - 0.5]),
+    )
+    for vector in vectors:
+        vector.setflags(write=False)
+    return vectors
+
+
+def _focal(camera: CameraModel) -> FloatArray:
+    return _camera_vectors(camera)[0]
+
+
+def _principal(camera: CameraModel) -> FloatArray:
+    return _camera_vectors(camera)[1]
+
+
+def _thesis_offsets(camera: CameraModel) -> FloatArray:
+    return _camera_vectors(camera)[2]
+
+
+def _image_limits(camera: CameraModel) -> FloatArray:
+    return _camera_vectors(camera)[3]
 
 
 def project_points(

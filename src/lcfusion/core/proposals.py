@@ -26,7 +26,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from lcfusion.core.geometry import laser_to_camera, project_points
+from lcfusion.core.geometry import laser_to_camera, project_points, project_undistorted
 from lcfusion.core.types import BoxProposal, CameraModel, Cluster, Extrinsic
 from lcfusion.errors import ProposalError
 
@@ -81,8 +81,14 @@ def floor_row(
     """
     floor = cluster.points_laser_m.copy()
     floor[:, 2] -= laser_height_m
-    projection = project_points(laser_to_camera(floor, extrinsic), camera, extrinsic.convention)
-    rows = projection.uv_px[projection.in_front, 1]
+    floor_camera = laser_to_camera(floor, extrinsic)
+    fast = project_undistorted(floor_camera, camera, extrinsic.convention)
+    if fast is None:
+        projection = project_points(floor_camera, camera, extrinsic.convention)
+        rows = projection.uv_px[projection.in_front, 1]
+    else:
+        uv, _, front, _ = fast
+        rows = uv[:, 1][front]
     return float(rows.max()) if rows.size else None
 
 
