@@ -184,8 +184,12 @@ class _Classified:
     stamp_s: float
 
 
+def _xyxy(box: BoxProposal) -> tuple[int, int, int, int]:
+    return (box.x0, box.y0, box.x1, box.y1)
+
+
 def _box_key(boxes: Sequence[BoxProposal]) -> tuple[tuple[int, int, int, int], ...]:
-    return tuple((b.x0, b.y0, b.x1, b.y1) for b in boxes)
+    return tuple(_xyxy(b) for b in boxes)
 
 
 class DetectionPipeline:
@@ -293,7 +297,7 @@ class DetectionPipeline:
         # each distinct box is classified once.
         distinct: dict[tuple[int, int, int, int], int] = {}
         slots = [
-            distinct.setdefault((box.x0, box.y0, box.x1, box.y1), len(distinct))
+            distinct.setdefault(_xyxy(box), len(distinct))
             for boxes, hit in zip(boxes_per_cluster, reused, strict=True)
             if hit is None
             for box in boxes
@@ -363,23 +367,23 @@ class DetectionPipeline:
         fresh: Sequence[Prediction],
     ) -> list[Prediction]:
         """Every box's prediction in pipeline order (cached or fresh); refreshes the cache."""
+        enabled = self._config.reuse.enabled
         predictions: list[Prediction] = []
         cache: list[_Classified] = []
         start = 0
         for cluster, boxes, hit in zip(selected, boxes_per_cluster, reused, strict=True):
             if hit is not None:
                 # Unchanged: the entry keeps where and when the cluster was classified.
-                mine: Sequence[Prediction] = hit.predictions
-                entry = hit
-            else:
-                mine = fresh[start : start + len(boxes)]
-                start += len(boxes)
-                x, y, z = cluster.centroid_laser_m.tolist()
-                entry = _Classified((x, y, z), _box_key(boxes), tuple(mine), stamp_s)
+                predictions.extend(hit.predictions)
+                cache.append(hit)
+                continue
+            mine = fresh[start : start + len(boxes)]
+            start += len(boxes)
             predictions.extend(mine)
-            if boxes:
-                cache.append(entry)
-        if self._config.reuse.enabled:
+            if enabled and boxes:
+                x, y, z = cluster.centroid_laser_m.tolist()
+                cache.append(_Classified((x, y, z), _box_key(boxes), tuple(mine), stamp_s))
+        if enabled:
             self._previous = cache
         return predictions
 

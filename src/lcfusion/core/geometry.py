@@ -58,8 +58,8 @@ MIN_DEPTH_M = 1e-6
 def valid_beam_mask(scan: LaserScan) -> BoolArray:
     """(N,) bool: beams whose range is finite and inside [range_min_m, range_max_m]."""
     r = scan.ranges_m
-    with np.errstate(invalid="ignore"):
-        mask: BoolArray = np.isfinite(r) & (r >= scan.range_min_m) & (r <= scan.range_max_m)
+    # range_min/max are finite (LaserScan checks), so NaN and ±inf fail one comparison.
+    mask: BoolArray = (r >= scan.range_min_m) & (r <= scan.range_max_m)
     return mask
 
 
@@ -88,8 +88,7 @@ def scan_arrays(
     cosines and sines of the beam bearings are cached per scan geometry.
     """
     r = scan.ranges_m
-    # range_min/max are finite (LaserScan checks), so NaN and ±inf fail one comparison.
-    index = ((r >= scan.range_min_m) & (r <= scan.range_max_m)).nonzero()[0]
+    index = valid_beam_mask(scan).nonzero()[0]
     bearings_all, cos_all, sin_all = beam_table(
         scan.angle_min_rad, scan.angle_increment_rad, r.size
     )
@@ -285,23 +284,23 @@ def project_undistorted(
     if camera.distortion_model is DistortionModel.EQUIDISTANT:
         return None
     pts = points_camera_m
-    if convention == ProjectionConvention.THESIS:  # str enum: "thesis" compares equal too
+    thesis = convention == ProjectionConvention.THESIS  # str enum: "thesis" compares equal too
+    if thesis:
         # Optical frame (−Y, −Z, X); the thesis' principal point is reflected (W − cx, H − cy).
         depth = pts[:, 0]
         lateral = np.negative(pts[:, 1:3])
-        offset = _thesis_offsets(camera)
     else:
         depth = pts[:, 2]
         lateral = pts[:, 0:2]
-        offset = None
+    focal, principal, thesis_offset, limits = _camera_vectors(camera)
     front: BoolArray = depth > MIN_DEPTH_M
     inverse_z = np.divide(1.0, depth, out=np.zeros(depth.size), where=front)
     uv: FloatArray = lateral * inverse_z[:, None]
-    uv *= _focal(camera)
-    uv += _principal(camera)
-    if offset is not None:
-        uv += offset
-    within = (uv >= -0.5) & (uv < _image_limits(camera))
+    uv *= focal
+    uv += principal
+    if thesis:
+        uv += thesis_offset
+    within = (uv >= -0.5) & (uv < limits)
     inside: BoolArray = within[:, 0] & within[:, 1] & front
     return uv, depth, front, inside
 
@@ -318,22 +317,6 @@ def _camera_vectors(camera: CameraModel) -> tuple[FloatArray, FloatArray, FloatA
     for vector in vectors:
         vector.setflags(write=False)
     return vectors
-
-
-def _focal(camera: CameraModel) -> FloatArray:
-    return _camera_vectors(camera)[0]
-
-
-def _principal(camera: CameraModel) -> FloatArray:
-    return _camera_vectors(camera)[1]
-
-
-def _thesis_offsets(camera: CameraModel) -> FloatArray:
-    return _camera_vectors(camera)[2]
-
-
-def _image_limits(camera: CameraModel) -> FloatArray:
-    return _camera_vectors(camera)[3]
 
 
 def project_points(
