@@ -12,12 +12,13 @@ bags, localisation only: they have no images).
   to 256×256, torchvision ResNet18 (random weights) in torch eager, one crop per forward pass,
   cumulative voting.
 * **lcfusion** — the library's defaults: ``build_pipeline(camera, extrinsic)`` (fast exact
-  DBSCAN, vectorised cluster summaries, EfficientNet-Lite0 through ONNX Runtime when
-  installed, one batched forward pass per frame).
+  DBSCAN, vectorised cluster summaries, EfficientNet-Lite0 through OpenVINO f32, else ONNX
+  Runtime, one batched forward pass per frame).
 
 "All objects" is the default pipeline with ``selection="all"``; beside it, interleaved, run
-the same with classification reuse on (static scene) and with ``model.input_size: 160``
-(reported, not in the headline, which is the default's rate).
+the same with classification reuse on (static scene), with ``model.input_size: 160`` and,
+where OpenVINO runs on a CPU with native bf16, with ``precision: bf16`` (reported, not in the
+headline, which is the default's rate: the last two change some answers).
 
 "Localisation" is scan → clusters → boxes of the closest object (localise, select,
 propose_boxes). Prints a table (median / p90 / p99 per stage) and, with ``--json``, ends with
@@ -49,7 +50,7 @@ from thesis_baseline import (
     closest_in_view,
 )
 
-from lcfusion.adapters.classifiers import imagenet_labels
+from lcfusion.adapters.classifiers import describe_classifier, imagenet_labels
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig, ReuseConfig
@@ -327,19 +328,26 @@ def bench_end_to_end(
     }
 
 
+#: Opt-in variants of the all-objects run: their settings, as the tables name them.
+VARIANTS = {
+    "input_160": "`model.input_size: 160`",
+    "bf16": "`precision: bf16` (OpenVINO)",
+}
+
+
 def bench_all_objects(
     frames: int,
     pipeline: DetectionPipeline,
-    small: DetectionPipeline | None,
+    extra: dict[str, DetectionPipeline],
     budget_s: float,
 ) -> dict[str, Any]:
     """All five objects of the LMS200 scene recognised in one frame (640×480).
 
-    The default pipeline (the headline), plus, interleaved frame by frame: the same with
-    classification reuse on (the scene is static; scan stamps advance 0.1 s per frame, so
-    with ``max_age_s`` 1 s one frame in 11 classifies), and, when ``small`` is given, a
-    classifier with a 160×160 input (``model.input_size: 160``). Stops early (after at least
-    5 frames) once ``budget_s`` seconds have passed.
+    The default pipeline (the headline), then the same with classification reuse on (the
+    scene is static; scan stamps advance 0.1 s per frame, so with ``max_age_s`` 1 s one frame
+    in 11 classifies), then the pipelines of ``extra`` (:data:`VARIANTS`: other classifiers,
+    which may change answers), each for ``frames`` frames or its share of ``budget_s``
+    (at least 5 frames).
     """
     camera = CAMERAS["640x480"]
     config = pipeline.config.model_copy(update={"selection": "all"})
@@ -348,8 +356,8 @@ def bench_all_objects(
         "default": DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, config),
         "reuse": DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, reuse),
     }
-    if small is not None:
-        runs["input_160"] = DetectionPipeline(small.classifier, camera, EXTRINSIC, config)
+    for name, variant in extra.items():
+        runs[name] = DetectionPipeline(variant.classifier, camera, EXTRINSIC, config)
     image, scan = frame_image(camera), lms200_scan()
     first = {name: run.detect(scan, image) for name, run in runs.items()}
     runs["reuse"].forget_classifications()
@@ -357,37 +365,38 @@ def bench_all_objects(
     passes = 0
     same = dict.fromkeys(runs, True)
     expected = [(d.label, d.score, d.box.as_xyxy()) for d in first["default"].detections]
-    deadline = time.perf_counter() + budget_s
-    index = 0
-    while index < frames and (index < 5 or time.perf_counter() < deadline):
-        stamped = dataclasses.replace(scan, stamp_s=0.1 * index)
-        for name, run in runs.items():
-            result = run.detect(stamped, image)
+    for name, run in runs.items():
+        # One pipeline after the other: a robot runs one model, and switching models every
+        # frame costs each the other's cache and thread wake-ups (≈ 15 % here).
+        deadline = time.perf_counter() + budget_s / len(runs)
+        index = 0
+        while index < frames and (index < 5 or time.perf_counter() < deadline):
+            result = run.detect(dataclasses.replace(scan, stamp_s=0.1 * index), image)
             totals[name].append(result.timing_ms["total"])
             if name == "reuse":
                 passes += result.n_forward_passes
-            if name != "input_160":
+            if name not in extra:
                 got = [(d.label, d.score, d.box.as_xyxy()) for d in result.detections]
                 same[name] = same[name] and got == expected
-        index += 1
+            index += 1
     variants: dict[str, Any] = {
         "reuse": {
             "hz_median": 1e3 / float(np.median(totals["reuse"])),
             "hz_mean": 1e3 / float(np.mean(totals["reuse"])),
-            "classify_calls_per_frame": passes / index,
+            "classify_calls_per_frame": passes / len(totals["reuse"]),
             "detections_identical_to_default": same["reuse"],
             "total_ms": summary(totals["reuse"]),
         }
     }
-    if small is not None:
-        labels_160 = [d.label for d in first["input_160"].detections]
-        variants["input_160"] = {
-            "hz": 1e3 / float(np.median(totals["input_160"])),
-            "labels_equal_default": labels_160 == [d.label for d in first["default"].detections],
-            "total_ms": summary(totals["input_160"]),
+    default_labels = [d.label for d in first["default"].detections]
+    for name in extra:
+        variants[name] = {
+            "hz": 1e3 / float(np.median(totals[name])),
+            "labels_equal_default": [d.label for d in first[name].detections] == default_labels,
+            "total_ms": summary(totals[name]),
         }
     return {
-        "frames": index,
+        "frames": len(totals["default"]),
         "objects_selected": len(first["default"].selected),
         "detections_per_frame": len(first["default"].detections),
         "distinct_boxes": len(
@@ -398,6 +407,13 @@ def bench_all_objects(
         "hz": 1e3 / float(np.median(totals["default"])),
         "variants": variants,
     }
+
+
+def cpu_bf16() -> bool:
+    """True when OpenVINO (installed: the default pipeline runs on it) can run bf16 here."""
+    from lcfusion.adapters.classifiers.openvino_runtime import cpu_has_native_bf16
+
+    return cpu_has_native_bf16()
 
 
 def _row(name: str, stats: dict[str, float]) -> str:
@@ -446,12 +462,13 @@ def print_table(results: dict[str, Any]) -> None:
         f"classify calls per frame, detections identical: "
         f"{reuse['detections_identical_to_default']}"
     )
-    if "input_160" in every["variants"]:
-        small = every["variants"]["input_160"]
-        print(
-            f"  with model.input_size 160: {small['hz']:.1f} Hz; same labels as 224 here: "
-            f"{small['labels_equal_default']}"
-        )
+    for name, setting in VARIANTS.items():
+        if name in every["variants"]:
+            variant = every["variants"][name]
+            print(
+                f"  with {setting}: {variant['hz']:.1f} Hz; same labels as the default here: "
+                f"{variant['labels_equal_default']}"
+            )
     headline = results["headline"]
     print("headline (medians):")
     for key, value in headline.items():
@@ -516,11 +533,11 @@ def markdown_table(results: dict[str, Any]) -> str:
     lines.append(
         f"| all objects, reuse on, static scene (mean rate) | – | {reuse['hz_mean']:.1f} Hz | – |"
     )
-    if "input_160" in every["variants"]:
-        lines.append(
-            "| all objects, `model.input_size: 160` | – | "
-            f"{every['variants']['input_160']['hz']:.1f} Hz | – |"
-        )
+    for name, setting in VARIANTS.items():
+        if name in every["variants"]:
+            lines.append(
+                f"| all objects, {setting} | – | {every['variants'][name]['hz']:.1f} Hz | – |"
+            )
     lines += ["", "| stage (ms) | median | p90 | p99 |", "|---|---:|---:|---:|"]
     rows = list(local.items())
     for size, figures in e2e.items():
@@ -553,13 +570,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         DetectorConfig(model=ModelConfig(threads=args.threads)),
     )
     thesis = ThesisResNet18(imagenet_labels(), threads=args.threads)
-    small = None
+    extra = {}
     if pipeline.classifier.name == "efficientnet_lite0":
-        small = build_pipeline(
-            CAMERAS["640x480"],
-            EXTRINSIC,
-            DetectorConfig(model=ModelConfig(threads=args.threads, input_size=160)),
-        )
+        models = {"input_160": ModelConfig(threads=args.threads, input_size=160)}
+        if getattr(pipeline.classifier, "backend", "") == "openvino" and cpu_bf16():
+            models["bf16"] = ModelConfig(threads=args.threads, precision="bf16")
+        extra = {
+            name: build_pipeline(CAMERAS["640x480"], EXTRINSIC, DetectorConfig(model=model))
+            for name, model in models.items()
+        }
     config = pipeline.config
     frames = 10 if args.quick else 40
     results: dict[str, Any] = {
@@ -568,8 +587,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"Python {platform.python_version()}",
         "load_average_at_start": os.getloadavg()[0],
         "threads": args.threads,
-        "lcfusion_classifier": f"{pipeline.classifier.name} "
-        f"({getattr(pipeline.classifier, 'backend', '?')})",
+        "lcfusion_classifier": describe_classifier(pipeline.classifier),
         "baseline_classifier": "resnet18 (torch eager, random weights, 256x256, 1 crop/pass)",
         "clustering": config.clustering.model_dump(),
         "localisation": bench_localisation(200 if args.quick else 2000, config),
@@ -584,7 +602,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             for size in CAMERAS
         },
-        "all_objects": bench_all_objects(frames, pipeline, small, 10.0 if args.quick else 30.0),
+        "all_objects": bench_all_objects(frames, pipeline, extra, 10.0 if args.quick else 30.0),
     }
     local = results["localisation"]["stages_ms"]
     e2e = results["end_to_end"]["640x480"]

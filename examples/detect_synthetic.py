@@ -38,7 +38,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/examples/synthetic"))
     parser.add_argument("--model", default="efficientnet_lite0")
-    parser.add_argument("--backend", default="auto", choices=("auto", "torch", "onnx"))
+    parser.add_argument("--backend", default="auto", choices=("auto", "torch", "onnx", "openvino"))
+    parser.add_argument("--precision", default="auto", choices=("auto", "f32", "bf16"))
     args = parser.parse_args()
 
     scene = make_scene(
@@ -50,7 +51,10 @@ def main() -> None:
     )
     files = scene.save(args.out / "inputs")
     config = DetectorConfig.model_validate(
-        {"model": {"name": args.model, "backend": args.backend}, "pipeline": {"selection": "all"}}
+        {
+            "model": {"name": args.model, "backend": args.backend, "precision": args.precision},
+            "pipeline": {"selection": "all"},
+        }
     )
     pipeline = build_pipeline(scene.camera, scene.extrinsic, config)
     pipeline.detect(scene.scan, scene.image)  # warm-up: the first pass allocates

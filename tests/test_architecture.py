@@ -8,7 +8,17 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "lcfusion"
-HEAVY = ("torch", "torchvision", "timm", "onnxruntime", "onnx", "rospy", "rosbags", "mujoco")
+HEAVY = (
+    "torch",
+    "torchvision",
+    "timm",
+    "onnxruntime",
+    "onnx",
+    "openvino",
+    "rospy",
+    "rosbags",
+    "mujoco",
+)
 
 
 def _imports(path: Path) -> set[str]:
@@ -41,3 +51,25 @@ def test_layer_imports_only_from_itself_or_below(layer: str, forbidden: tuple[st
         if any(name == f or name.startswith(f + ".") for f in forbidden)
     ]
     assert offenders == []
+
+
+@pytest.mark.parametrize(
+    ("engine", "allowed"),
+    [
+        ("openvino", {"adapters/classifiers/openvino_runtime.py"}),
+        (
+            "onnxruntime",
+            # __init__ asks ONNX Runtime for a CUDA provider inside a function.
+            {"adapters/classifiers/onnx_runtime.py", "adapters/classifiers/__init__.py"},
+        ),
+    ],
+)
+def test_each_inference_engine_is_imported_by_its_own_adapter_only(
+    engine: str, allowed: set[str]
+) -> None:
+    importers = {
+        str(path.relative_to(SRC))
+        for path in SRC.rglob("*.py")
+        if any(name == engine or name.startswith(engine + ".") for name in _imports(path))
+    }
+    assert importers <= allowed

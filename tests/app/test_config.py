@@ -58,6 +58,19 @@ def test_unknown_key_is_a_config_error_naming_it(tmp_path: Path) -> None:
 def test_bad_choice_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"field 'pipeline\.voting'.*'majority'"):
         load_detector_config(write(tmp_path, "pipeline: {voting: majority}\n"))
+    with pytest.raises(ConfigError, match=r"field 'model\.precision'.*'fp16'"):
+        load_detector_config(write(tmp_path, "model: {precision: fp16}\n"))
+
+
+def test_backend_and_precision_are_settings(tmp_path: Path) -> None:
+    config = load_detector_config(write(tmp_path, "model: {backend: openvino, precision: bf16}\n"))
+    assert (config.model.backend, config.model.precision) == ("openvino", "bf16")
+    assert (ModelConfig().backend, ModelConfig().precision) == ("auto", "auto")
+
+
+def test_build_classifier_passes_the_precision_on() -> None:
+    with pytest.raises(ClassifierError, match=r"'bf16' needs the OpenVINO backend"):
+        build_classifier(ModelConfig(backend="torch", precision="bf16"))
 
 
 def test_malformed_yaml_is_a_config_error(tmp_path: Path) -> None:

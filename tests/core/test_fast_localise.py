@@ -25,6 +25,7 @@ from lcfusion.core.geometry import (
     project_undistorted,
     scan_arrays,
     scan_to_points,
+    undistorted_rows,
 )
 from lcfusion.core.types import (
     CameraModel,
@@ -198,6 +199,11 @@ def test_undistorted_fast_projection_equals_project_points_in_front(
     np.testing.assert_array_equal(depth, reference.depth_m)
     np.testing.assert_array_equal(uv[front], reference.uv_px[reference.in_front])
     assert project_undistorted(points, DISTORTED, convention) is None
+    rows = undistorted_rows(points, CAMERA, convention)
+    assert rows is not None
+    np.testing.assert_array_equal(rows[1], front)
+    np.testing.assert_array_equal(rows[0][front], reference.uv_px[reference.in_front, 1])
+    assert undistorted_rows(points, DISTORTED, convention) is None
 
 
 def test_scan_arrays_are_the_points_of_scan_to_points() -> None:

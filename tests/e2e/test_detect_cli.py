@@ -197,6 +197,23 @@ def test_cli_builds_the_default_model_itself(
     assert [d["label"] for d in detections] == ["espresso"]
 
 
+@pytest.mark.torch
+def test_cli_runs_the_openvino_backend_and_names_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("openvino")
+    files = make_scene([Poster(COFFEE, 1.5, 0.0, 0.5, 0.5)]).save(tmp_path / "in")
+    argv = [
+        "detect", "--scan", str(files.scan), "--image", str(files.image),
+        "--camera", str(files.camera), "--extrinsic", str(files.extrinsic),
+        "--out", str(tmp_path / "out"), "--backend", "openvino", "--precision", "f32",
+    ]  # fmt: skip
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "1 detections; efficientnet_lite0 (openvino, f32, cpu):" in out
+    assert out.splitlines()[-1].split()[1] == "espresso"
+
+
 # --- bad input: a typed error, exit code 2, one "error:" line, no traceback -------------
 
 
@@ -328,6 +345,13 @@ def test_wrong_weights_file_exits_2(
     weights.write_bytes(b"\x00garbage, not a state dict")
     err = run_bad(good_files, tmp_path, capsys, weights=str(weights), backend="torch")
     assert "weights.pt" in err
+
+
+def test_bf16_with_a_backend_other_than_openvino_exits_2(
+    good_files: SceneFiles, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    err = run_bad(good_files, tmp_path, capsys, backend="onnx", precision="bf16")
+    assert "precision 'bf16' needs the OpenVINO backend" in err
 
 
 def test_corrupt_onnx_model_exits_2(

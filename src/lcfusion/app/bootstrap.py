@@ -28,14 +28,15 @@ def build_classifier(config: ModelConfig | None = None) -> Classifier:
     """The classifier ``config`` names (default: EfficientNet-Lite0, backend auto).
 
     Raises:
-        ClassifierError: unknown model, missing or mismatched weights, unusable backend or
-            device.
+        ClassifierError: unknown model, missing or mismatched weights, unusable backend,
+            device or precision (bf16 without OpenVINO or native bf16).
     """
     config = config if config is not None else ModelConfig()
     return load_classifier(
         config.name,
         device=config.device,
         backend=config.backend,
+        precision=config.precision,
         threads=config.threads,
         weights=config.weights,
         preprocessing=model_preprocessing(config),

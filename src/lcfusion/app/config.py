@@ -5,7 +5,10 @@ A detector settings file (every key optional; shown with its defaults)::
     model:
       name: efficientnet_lite0     # or resnet18, or a path to an .onnx classifier
       device: auto                 # auto | cpu | cuda
-      backend: auto                # auto (ONNX Runtime when installed) | torch | onnx
+      backend: auto                # auto (OpenVINO, else ONNX Runtime, else torch) | torch
+                                   # | onnx | openvino
+      precision: auto              # auto (= f32) | f32 | bf16 (OpenVINO on a CPU with
+                                   # native bf16: faster, changes some labels)
       threads: null                # inference threads (null: the backend's default)
       weights: null                # a state-dict file replacing the built-in weights
       input_size: null             # network input side, px (null: the model's, 224)
@@ -56,7 +59,11 @@ class ModelConfig(BaseModel):
     Attributes:
         name: ``"efficientnet_lite0"``, ``"resnet18"`` or a path to an ``.onnx`` file.
         device: ``"auto"``, ``"cpu"`` or ``"cuda"``.
-        backend: ``"auto"``, ``"torch"`` or ``"onnx"``.
+        backend: ``"auto"`` (OpenVINO when installed and the device is not CUDA, else ONNX
+            Runtime, else torch), ``"torch"``, ``"onnx"`` (ONNX Runtime) or ``"openvino"``.
+        precision: ``"auto"`` (f32), ``"f32"`` or ``"bf16"`` (OpenVINO on a CPU with native
+            bf16 only: ≈ 3× faster and changes some labels, measured in
+            ``docs/performance.md``, "OpenVINO / bf16").
         threads: inference threads, or ``None`` for the backend's default.
         weights: a state-dict file replacing a built-in model's weights, or ``None``.
         input_size: side of the square network input, pixels, replacing a built-in model's
@@ -69,7 +76,8 @@ class ModelConfig(BaseModel):
 
     name: str = "efficientnet_lite0"
     device: Literal["auto", "cpu", "cuda"] = "auto"
-    backend: Literal["auto", "torch", "onnx"] = "auto"
+    backend: Literal["auto", "torch", "onnx", "openvino"] = "auto"
+    precision: Literal["auto", "f32", "bf16"] = "auto"
     threads: int | None = Field(default=None, ge=1)
     weights: Path | None = None
     input_size: int | None = Field(default=None, ge=32)

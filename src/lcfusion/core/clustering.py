@@ -12,7 +12,9 @@ Backends (``ClusteringConfig.backend``):
 
 * ``"fast"`` (default) — :func:`lcfusion.core.fast_dbscan.fast_dbscan_labels`, an exact
   numpy DBSCAN: the same labels as scikit-learn's on the same features (tested on random
-  and on every real scan of the shared data), about 10× faster on a scan.
+  and on every real scan of the shared data), about 20× faster on a 361-beam scan; it
+  works along the beam order where it can prove that suffices
+  (:mod:`lcfusion.core.scan_order_dbscan`).
 * ``"sklearn"`` — scikit-learn's DBSCAN, the reference and the oracle of the tests.
 * ``"breakpoint"`` — *not DBSCAN*: scan-order breakpoint segmentation
   (:func:`lcfusion.core.fast_dbscan.breakpoint_labels`): a new segment wherever consecutive
@@ -180,7 +182,10 @@ def _segment_medians(
     if chosen.size == 0:
         return [0.0] * n_segments, present
     kept = values[chosen]
-    ordered = kept[np.lexsort((kept, in_segment))]
+    # Sorted by segment, then value: a stable sort by value, then a stable (radix) sort of the
+    # segment numbers in that order, i.e. np.lexsort((kept, in_segment)) at half its cost.
+    by_value = kept.argsort(kind="stable")
+    ordered = kept.take(by_value.take(in_segment.take(by_value).argsort(kind="stable")))
     first = counts.cumsum() - counts
     last = ordered.size - 1
     # Absent segments index first − 1 ≥ −1 or beyond the end: clipped, then ignored.
@@ -220,52 +225,54 @@ def _extreme_positions(
 
 
 def _pixel_summaries(
-    points_camera_m: FloatArray,
-    grouped: IntArray,
+    camera_xyz: FloatArray,
     starts: IntArray,
-    sizes: IntArray,
+    segment: IntArray,
     camera: CameraModel | None,
     convention: ProjectionConvention,
 ) -> tuple[list[tuple[float, float] | None], list[float | None], list[float | None]]:
     """Per cluster: pixel span and median row (pixels) over its points in the image, median
     depth (metres) over its points in front; ``None`` where there are none (or no camera).
+
+    ``camera_xyz`` holds the clusters' camera-frame points grouped by cluster, cluster ``c``
+    starting at ``starts[c]``; ``segment`` names each point's cluster.
     """
     n_clusters = starts.size
-    spans: list[tuple[float, float] | None] = [None] * n_clusters
-    rows: list[float | None] = [None] * n_clusters
-    depths: list[float | None] = [None] * n_clusters
-    if camera is not None:
-        fast = project_undistorted(points_camera_m, camera, convention)
-        if fast is None:
-            projection = project_points(points_camera_m, camera, convention)
-            uv, depth, front, inside = (
-                projection.uv_px,
-                projection.depth_m,
-                projection.in_front,
-                projection.in_image,
-            )
-        else:
-            uv, depth, front, inside = fast
-        visible = inside[grouped]
-        uv_grouped = uv.take(grouped, axis=0)  # take: far cheaper than [rows] on 2-D
-        u = uv_grouped[:, 0]
-        u_min = np.minimum.reduceat(np.where(visible, u, np.inf), starts).tolist()
-        u_max = np.maximum.reduceat(np.where(visible, u, -np.inf), starts).tolist()
-        segment = np.arange(n_clusters).repeat(sizes)
-        # Depth (over points in front) and row (over points in the image) of every cluster
-        # in one pass: two blocks of segments.
-        medians, present = _segment_medians(
-            np.concatenate((depth[grouped], uv_grouped[:, 1])),
-            np.concatenate((front[grouped], visible)),
-            np.concatenate((segment, segment + n_clusters)),
-            2 * n_clusters,
+    if camera is None:
+        nothing: list[None] = [None] * n_clusters
+        return list(nothing), list(nothing), list(nothing)
+    fast = project_undistorted(camera_xyz, camera, convention)
+    if fast is None:
+        projection = project_points(camera_xyz, camera, convention)
+        uv, depth, front, inside = (
+            projection.uv_px,
+            projection.depth_m,
+            projection.in_front,
+            projection.in_image,
         )
-        for index in range(n_clusters):
-            if present[index]:
-                depths[index] = medians[index]
-            if present[n_clusters + index]:
-                rows[index] = medians[n_clusters + index]
-                spans[index] = (u_min[index], u_max[index])
+    else:
+        uv, depth, front, inside = fast
+    u = uv[:, 0]
+    u_min = np.minimum.reduceat(np.where(inside, u, np.inf), starts).tolist()
+    u_max = np.maximum.reduceat(np.where(inside, u, -np.inf), starts).tolist()
+    # Depth (over points in front) and row (over points in the image) of every cluster in
+    # one pass: two blocks of segments.
+    medians, present = _segment_medians(
+        np.concatenate((depth, uv[:, 1])),
+        np.concatenate((front, inside)),
+        np.concatenate((segment, segment + n_clusters)),
+        2 * n_clusters,
+    )
+    depths = [
+        m if p else None for m, p in zip(medians[:n_clusters], present[:n_clusters], strict=True)
+    ]
+    rows = [
+        m if p else None for m, p in zip(medians[n_clusters:], present[n_clusters:], strict=True)
+    ]
+    spans: list[tuple[float, float] | None] = [
+        (lo, hi) if p else None
+        for lo, hi, p in zip(u_min, u_max, present[n_clusters:], strict=True)
+    ]
     return spans, rows, depths
 
 
@@ -278,9 +285,6 @@ def _new_cluster(**fields: object) -> Cluster:
     cluster = object.__new__(Cluster)
     cluster.__dict__.update(fields)
     return cluster
-
-
-_NO_SEGMENT_START = np.zeros(1, dtype=np.int64)
 
 
 def summarise_clusters(
@@ -325,23 +329,29 @@ def _summarise(
     member = (labels >= 0).nonzero()[0]
     if member.size == 0:
         return []
-    grouped = member[labels[member].argsort(kind="stable")]
-    grouped_labels = labels[grouped]
-    starts = np.concatenate(
-        (_NO_SEGMENT_START, (grouped_labels[1:] != grouped_labels[:-1]).nonzero()[0] + 1)
-    )
-    ends = np.append(starts[1:], grouped.size)
-    sizes = ends - starts
+    member_labels = labels.take(member)
+    by_label = member_labels.argsort(kind="stable")
+    grouped = member.take(by_label)
+    sizes = np.bincount(member_labels)
+    segment = member_labels.take(by_label)
+    if np.count_nonzero(sizes) < sizes.size:
+        # Labels with gaps: number the clusters 0, 1, … in label order.
+        present = sizes > 0
+        segment = (present.cumsum() - 1).take(segment)
+        sizes = sizes[present]
+    ends = sizes.cumsum()
+    starts = ends - sizes
     # ``take`` along axis 0: the same rows as ``array[grouped]`` at a fraction of the cost.
     xyz = xyz_m.take(grouped, axis=0)
     camera_xyz = points_camera_m.take(grouped, axis=0)
-    beams = beam_index[grouped]
+    beams = beam_index.take(grouped)
     for array in (xyz, camera_xyz, beams):
         array.setflags(write=False)
-    bearings = bearings_rad[grouped]
-    nearest = np.minimum.reduceat(ranges_m[grouped], starts)
+    bearings = bearings_rad.take(grouped)
+    nearest = np.minimum.reduceat(ranges_m.take(grouped), starts)
     # reduceat sums in another order than ``mean(axis=0)``: equal to within rounding.
-    centroids = np.add.reduceat(xyz, starts, axis=0) / sizes[:, None]
+    centroids = np.add.reduceat(xyz, starts, axis=0)
+    centroids /= sizes[:, None]
     centroids.setflags(write=False)
     # Members keep their point order, so with monotonic bearings the extremes are the ends.
     if bearing_order > 0:
@@ -352,15 +362,15 @@ def _summarise(
         first, last = _extreme_positions(bearings, starts, ends)
     chord = xyz.take(last, axis=0)[:, :2] - xyz.take(first, axis=0)[:, :2]
     widths = np.sqrt(chord[:, 0] * chord[:, 0] + chord[:, 1] * chord[:, 1])
-    spans, rows, depths = _pixel_summaries(
-        points_camera_m, grouped, starts, sizes, camera, convention
-    )
-    nearest_list, first_list = nearest.tolist(), bearings[first].tolist()
-    last_list, width_list = bearings[last].tolist(), widths.tolist()
+    spans, rows, depths = _pixel_summaries(camera_xyz, starts, segment, camera, convention)
+    first_bearings = bearings.take(first)
+    nearest_list, first_list = nearest.tolist(), first_bearings.tolist()
+    last_list, width_list = bearings.take(last).tolist(), widths.tolist()
     start_list, end_list = starts.tolist(), ends.tolist()
+    centroid_rows = list(centroids)
     clusters: list[Cluster] = []
     # Nearest first; ties by the first bearing, then by label (a stable sort, as before).
-    for label, index in enumerate(np.lexsort((bearings[first], nearest)).tolist()):
+    for label, index in enumerate(np.lexsort((first_bearings, nearest)).tolist()):
         s, e = start_list[index], end_list[index]
         clusters.append(
             _new_cluster(
@@ -368,7 +378,7 @@ def _summarise(
                 points_laser_m=xyz[s:e],
                 points_camera_m=camera_xyz[s:e],
                 beam_index=beams[s:e],
-                centroid_laser_m=centroids[index],
+                centroid_laser_m=centroid_rows[index],
                 nearest_m=nearest_list[index],
                 bearing_min_rad=first_list[index],
                 bearing_max_rad=last_list[index],

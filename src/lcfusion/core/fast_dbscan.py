@@ -3,7 +3,12 @@
 :func:`fast_dbscan_labels` returns **the same labels** as scikit-learn's
 ``DBSCAN(eps, min_samples).fit_predict(features)`` — not only the same partition: the same
 core points, the same cluster numbers and the same border-point assignment — in pure numpy,
-about 10× faster for a 361-beam scan (``docs/performance.md``).
+about 15–20× faster for a 361-beam scan (``docs/performance.md``).
+
+For (N, 2) features and min_samples 2 … 5 it first tries the scan-order shortcut of
+:mod:`lcfusion.core.scan_order_dbscan` (most work along the beam order, about 1.5× faster
+again on a 361-beam scan), which either returns the same labels or declines; the general
+method below decides what it declines (about a fifth of the real scans of the shared data).
 
 Neighbourhoods use the distance scikit-learn's kd-tree and ball-tree compare:
 ``(x_i0 − x_j0)² + (x_i1 − x_j1)² + … ≤ eps²`` in float64, the point itself included. Candidate
@@ -39,6 +44,7 @@ from typing import Literal
 
 import numpy as np
 
+from lcfusion.core.scan_order_dbscan import scan_order_labels
 from lcfusion.core.types import BoolArray, FloatArray, IntArray
 from lcfusion.errors import ClusteringError
 
@@ -240,6 +246,9 @@ def fast_dbscan_labels(features: FloatArray, eps: float, min_samples: int) -> In
     if min_samples < 1:
         raise ClusteringError(f"min_samples must be at least 1, got {min_samples}")
     x = _check(features, eps)
+    shortcut = scan_order_labels(x, eps, min_samples)
+    if shortcut is not None:
+        return shortcut
     n = x.shape[0]
     labels = np.empty(n, dtype=np.int64)
     labels.fill(-1)

@@ -48,6 +48,7 @@ __all__ = [
     "project_undistorted",
     "scan_arrays",
     "scan_to_points",
+    "undistorted_rows",
     "valid_beam_mask",
 ]
 
@@ -267,6 +268,38 @@ def _inside_image(uv: FloatArray, front: BoolArray, camera: CameraModel) -> Bool
     return inside
 
 
+def _is_undistorted_pinhole(camera: CameraModel) -> bool:
+    """True for a pinhole camera whose distortion coefficients are all zero."""
+    _, k = _pinhole_constants(camera)
+    return (
+        k is None
+        and camera.distortion.size <= 8
+        and camera.distortion_model is not DistortionModel.EQUIDISTANT
+    )
+
+
+def _undistorted_axis(
+    lateral: FloatArray, inverse_z: FloatArray, focal: float, centre: float, out: FloatArray
+) -> FloatArray:
+    """One pixel coordinate in project_points' order: x = X·(1/Z), then x·f + c (into ``out``)."""
+    np.multiply(lateral, inverse_z, out=out)
+    out *= focal
+    out += centre
+    return out
+
+
+def _depth_and_inverse(
+    points_camera_m: FloatArray, convention: ProjectionConvention
+) -> tuple[FloatArray, BoolArray, FloatArray]:
+    """Depth along the viewing axis, in-front mask and 1/depth of camera-frame points.
+
+    Points not in front get a finite, meaningless 1/MIN_DEPTH_M instead of a division by 0.
+    """
+    depth = points_camera_m[:, 0 if convention == ProjectionConvention.THESIS else 2]
+    front: BoolArray = depth > MIN_DEPTH_M
+    return depth, front, 1.0 / np.maximum(depth, MIN_DEPTH_M)
+
+
 def project_undistorted(
     points_camera_m: FloatArray, camera: CameraModel, convention: ProjectionConvention
 ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray] | None:
@@ -278,45 +311,50 @@ def project_undistorted(
     ``in_front``. The hot path of :func:`lcfusion.core.clustering.localise`: no
     :class:`Projection` and no (N, 3) optical copy.
     """
-    _, k = _pinhole_constants(camera)
-    if k is not None or camera.distortion.size > 8:
-        return None  # distorted, or thin-prism/tilt sized: left to project_points
-    if camera.distortion_model is DistortionModel.EQUIDISTANT:
-        return None
+    if not _is_undistorted_pinhole(camera):
+        return None  # distorted, fisheye, or thin-prism/tilt sized: left to project_points
     pts = points_camera_m
-    thesis = convention == ProjectionConvention.THESIS  # str enum: "thesis" compares equal too
-    if thesis:
+    fx, fy, cx, cy = _pinhole_constants(camera)[0]
+    depth, front, inverse_z = _depth_and_inverse(pts, convention)
+    uv: FloatArray = np.empty((pts.shape[0], 2))
+    if convention == ProjectionConvention.THESIS:  # str enum: "thesis" compares equal too
         # Optical frame (−Y, −Z, X); the thesis' principal point is reflected (W − cx, H − cy).
-        depth = pts[:, 0]
-        lateral = np.negative(pts[:, 1:3])
+        u = _undistorted_axis(np.negative(pts[:, 1]), inverse_z, fx, cx, uv[:, 0])
+        v = _undistorted_axis(np.negative(pts[:, 2]), inverse_z, fy, cy, uv[:, 1])
+        u += camera.width_px - 2.0 * cx
+        v += camera.height_px - 2.0 * cy
     else:
-        depth = pts[:, 2]
-        lateral = pts[:, 0:2]
-    focal, principal, thesis_offset, limits = _camera_vectors(camera)
-    front: BoolArray = depth > MIN_DEPTH_M
-    inverse_z = np.divide(1.0, depth, out=np.zeros(depth.size), where=front)
-    uv: FloatArray = lateral * inverse_z[:, None]
-    uv *= focal
-    uv += principal
-    if thesis:
-        uv += thesis_offset
-    within = (uv >= -0.5) & (uv < limits)
-    inside: BoolArray = within[:, 0] & within[:, 1] & front
+        u = _undistorted_axis(pts[:, 0], inverse_z, fx, cx, uv[:, 0])
+        v = _undistorted_axis(pts[:, 1], inverse_z, fy, cy, uv[:, 1])
+    inside: BoolArray = u >= -0.5
+    inside &= u < camera.width_px - 0.5
+    inside &= v >= -0.5
+    inside &= v < camera.height_px - 0.5
+    inside &= front
     return uv, depth, front, inside
 
 
-@lru_cache(maxsize=64)
-def _camera_vectors(camera: CameraModel) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """(fx, fy), (cx, cy), (W − 2cx, H − 2cy) and (W − 0.5, H − 0.5) of a camera (read-only)."""
-    vectors = (
-        np.array([camera.fx, camera.fy]),
-        np.array([camera.cx, camera.cy]),
-        np.array([camera.width_px - 2.0 * camera.cx, camera.height_px - 2.0 * camera.cy]),
-        np.array([camera.width_px - 0.5, camera.height_px - 0.5]),
-    )
-    for vector in vectors:
-        vector.setflags(write=False)
-    return vectors
+def undistorted_rows(
+    points_camera_m: FloatArray, camera: CameraModel, convention: ProjectionConvention
+) -> tuple[FloatArray, BoolArray] | None:
+    """Image rows (pixels) and in-front mask of camera-frame points, or ``None`` if distorted.
+
+    The rows of :func:`project_undistorted` (bit-for-bit, meaningless where not in front)
+    without computing the columns: what a floor line needs.
+    """
+    if not _is_undistorted_pinhole(camera):
+        return None
+    _, fy, _, cy = _pinhole_constants(camera)[0]
+    _, front, inverse_z = _depth_and_inverse(points_camera_m, convention)
+    if convention == ProjectionConvention.THESIS:
+        rows = np.negative(points_camera_m[:, 2])
+        _undistorted_axis(rows, inverse_z, fy, cy, rows)
+        rows += camera.height_px - 2.0 * cy
+    else:
+        rows = _undistorted_axis(
+            points_camera_m[:, 1], inverse_z, fy, cy, np.empty(points_camera_m.shape[0])
+        )
+    return rows, front
 
 
 def project_points(

@@ -24,9 +24,10 @@ import itertools
 import math
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from lcfusion.core.geometry import laser_to_camera, project_points, project_undistorted
+from lcfusion.core.geometry import project_points, undistorted_rows
 from lcfusion.core.types import BoxProposal, CameraModel, Cluster, Extrinsic
 from lcfusion.errors import ProposalError
 
@@ -77,19 +78,24 @@ def floor_row(
     """Image row (pixels) of the floor line below the cluster, or ``None`` if not in front.
 
     The floor point below each cluster point (``laser_height_m`` under it, laser frame) is
-    projected; the largest row (the lowest in the image) is returned.
+    projected; the largest row (the lowest in the image) is returned. The floor points are
+    computed as R·(p − h·ẑ) + t = R·p + (t − h·R·ẑ), equal up to float rounding.
     """
-    floor = cluster.points_laser_m.copy()
-    floor[:, 2] -= laser_height_m
-    floor_camera = laser_to_camera(floor, extrinsic)
-    fast = project_undistorted(floor_camera, camera, extrinsic.convention)
+    transform = extrinsic.laser_to_camera
+    offset = transform.translation_m - laser_height_m * transform.rotation[:, 2]
+    if transform.translation_only:
+        floor_camera = cluster.points_laser_m + offset
+    else:
+        floor_camera = cluster.points_laser_m @ transform.rotation.T + offset
+    fast = undistorted_rows(floor_camera, camera, extrinsic.convention)
     if fast is None:
         projection = project_points(floor_camera, camera, extrinsic.convention)
         rows = projection.uv_px[projection.in_front, 1]
     else:
-        uv, _, front, _ = fast
-        rows = uv[:, 1][front]
-    return float(rows.max()) if rows.size else None
+        rows, front = fast
+        if np.count_nonzero(front) < front.size:
+            rows = rows[front]
+    return float(np.max(rows)) if rows.size else None
 
 
 def propose_boxes(

@@ -196,6 +196,8 @@ class Transform3D:
     translation_m: FloatArray
     source: str = "laser"
     target: str = "camera"
+    #: True when ``rotation`` is exactly the identity (then ``apply`` only adds ``t``).
+    translation_only: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         rotation = np.asarray(self.rotation, dtype=np.float64)
@@ -215,6 +217,7 @@ class Transform3D:
             )
         object.__setattr__(self, "rotation", _readonly(rotation.copy()))
         object.__setattr__(self, "translation_m", _readonly(translation.copy()))
+        object.__setattr__(self, "translation_only", bool((rotation == np.eye(3)).all()))
 
     @classmethod
     def identity(cls, source: str = "laser", target: str = "camera") -> Transform3D:
@@ -333,8 +336,15 @@ class Transform3D:
         )
 
     def apply(self, points_m: FloatArray) -> FloatArray:
-        """Map (N, 3) points (metres) from ``source`` to ``target``."""
+        """Map (N, 3) points (metres) from ``source`` to ``target``.
+
+        With an identity rotation only ``t`` is added: the same values as the product with
+        the identity for finite points, at a third of the cost.
+        """
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+        if self.translation_only:
+            moved: FloatArray = pts + self.translation_m
+            return moved
         result: FloatArray = pts @ self.rotation.T + self.translation_m
         return result
 

@@ -9,7 +9,7 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper
 
-from lcfusion.adapters.classifiers.onnx_runtime import SPEC_METADATA_KEY
+from lcfusion.adapters.classifiers.onnx_file import SPEC_METADATA_KEY
 from lcfusion.core.preprocessing import Preprocessing, ResizePolicy
 
 COLOURS = ("red", "green", "blue", "grey")
@@ -18,23 +18,29 @@ IDENTITY_8 = Preprocessing(8, ResizePolicy.STRETCH, mean=(0, 0, 0), std=(1, 1, 1
 
 
 def mean_colour_model(
-    path: Path, n_classes: int = 4, side: int | str = 8, metadata: str | None = None
+    path: Path,
+    n_classes: int = 4,
+    side: int | str = 8,
+    metadata: str | None = None,
+    batch: int | str = "batch",
+    channels: int = 3,
 ) -> Path:
-    """A tiny classifier: logits = mean over pixels of each channel, times W (3 × n_classes).
+    """A tiny classifier: logits = mean over pixels of each channel, times W (C × n_classes).
 
     W's first three columns are the identity and the others 1/3, so a pure-red crop
-    (1, 0, 0 after /255) gets logits (1, 0, 0, 1/3, …).
+    (1, 0, 0 after /255) gets logits (1, 0, 0, 1/3, …). ``batch`` fixes the batch axis
+    (default dynamic); ``channels`` other than 3 makes a file no image classifier takes.
     """
-    weights = np.full((3, n_classes), 1.0 / 3.0, dtype=np.float32)
-    weights[:, :3] = np.eye(3, dtype=np.float32)
+    weights = np.full((channels, n_classes), 1.0 / 3.0, dtype=np.float32)
+    weights[:, :3] = np.eye(channels, 3, dtype=np.float32)
     graph = helper.make_graph(
         [
             helper.make_node("ReduceMean", ["input"], ["means"], axes=[2, 3], keepdims=0),
             helper.make_node("MatMul", ["means", "W"], ["logits"]),
         ],
         "mean_colour",
-        [helper.make_tensor_value_info("input", TensorProto.FLOAT, ["batch", 3, side, side])],
-        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, ["batch", n_classes])],
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, [batch, channels, side, side])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, [batch, n_classes])],
         [helper.make_tensor("W", TensorProto.FLOAT, weights.shape, weights.ravel())],
     )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])

@@ -1,14 +1,20 @@
-"""Classifier adapters: torch (EfficientNet-Lite0, ResNet18) and ONNX Runtime.
+"""Classifier adapters: torch (EfficientNet-Lite0, ResNet18), ONNX Runtime and OpenVINO.
 
-:func:`load_classifier` is the one entry point. This module stays light: torch, timm and
-onnxruntime are imported inside the function, only for the backend actually used.
+:func:`load_classifier` is the one entry point. This module stays light: torch, timm,
+onnxruntime and openvino are imported inside the functions, only for the backend used.
 
-Backend choice (``backend="auto"``): when ``onnxruntime`` is installed, a built-in model runs
-through ONNX Runtime from an export cached in :func:`~.catalog.cache_dir`
+Backend choice (``backend="auto"``), first that is installed and loads: OpenVINO on the CPU
+(skipped for ``device="cuda"``), then ONNX Runtime, then torch. A built-in model runs
+through either ONNX engine from an export cached in :func:`~.catalog.cache_dir`
 (``$LCFUSION_CACHE`` or ``~/.cache/lcfusion``). The first use exports it from torch and
 accepts the file only if ONNX Runtime agrees with torch (top-1 equal, max |Δp| ≤ 1e-4);
 later uses load the cached file without importing torch. ``device="cuda"`` with an
-onnxruntime that has no CUDA provider selects torch instead.
+onnxruntime that has no CUDA provider selects torch. When a backend fails to load, ``auto``
+logs a warning and tries the next; a named backend raises instead.
+
+Precision (``precision``): ``"auto"`` and ``"f32"`` run f32 with every backend; ``"bf16"``
+runs only with OpenVINO on a CPU with native bf16 (:mod:`.openvino_runtime`: faster, and it
+changes some answers, so ``"auto"`` does not choose it).
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ import importlib.util
 import logging
 from pathlib import Path
 
-from lcfusion.adapters.classifiers.base import BatchClassifier
+from lcfusion.adapters.classifiers.base import PRECISIONS, BatchClassifier
 from lcfusion.adapters.classifiers.catalog import (
     BUILTIN_MODELS,
     builtin_spec,
@@ -32,16 +38,19 @@ from lcfusion.errors import ClassifierError
 __all__ = [
     "BACKENDS",
     "BUILTIN_MODELS",
+    "PRECISIONS",
     "BatchClassifier",
     "cache_dir",
     "cached_onnx_export",
+    "describe_classifier",
     "imagenet_labels",
     "load_classifier",
     "onnx_runtime_available",
+    "openvino_available",
 ]
 
 #: Accepted values of ``backend``.
-BACKENDS: tuple[str, ...] = ("auto", "torch", "onnx")
+BACKENDS: tuple[str, ...] = ("auto", "torch", "onnx", "openvino")
 
 _log = logging.getLogger(__name__)
 
@@ -49,6 +58,26 @@ _log = logging.getLogger(__name__)
 def onnx_runtime_available() -> bool:
     """True when ``onnxruntime`` can be imported (without importing it)."""
     return importlib.util.find_spec("onnxruntime") is not None
+
+
+def openvino_available() -> bool:
+    """True when ``openvino`` can be imported (without importing it)."""
+    return importlib.util.find_spec("openvino") is not None
+
+
+def describe_classifier(classifier: object) -> str:
+    """A one-line description, e.g. ``"efficientnet_lite0 (openvino, bf16, cpu)"``.
+
+    Works on any :class:`~lcfusion.core.ports.Classifier`; the backend, precision and device
+    are shown where the object has them (a :class:`BatchClassifier` has all three).
+    """
+    name = getattr(classifier, "name", type(classifier).__name__)
+    details = [
+        str(getattr(classifier, attr))
+        for attr in ("backend", "precision", "device")
+        if hasattr(classifier, attr)
+    ]
+    return f"{name} ({', '.join(details)})" if details else str(name)
 
 
 def _onnx_runtime_has_cuda() -> bool:
@@ -82,8 +111,14 @@ def cached_onnx_export(
     path = export_cache_path(spec, weights_path)
     if path.is_file():
         return path
-    from lcfusion.adapters.classifiers.export import export_onnx
-    from lcfusion.adapters.classifiers.torch_models import load_torch_classifier
+    try:
+        from lcfusion.adapters.classifiers.export import export_onnx
+        from lcfusion.adapters.classifiers.torch_models import load_torch_classifier
+    except ImportError as err:
+        raise ClassifierError(
+            f"exporting {name} to ONNX needs torch, onnx and onnxruntime "
+            f"(pip install 'lcfusion[torch,onnx]'): {err}"
+        ) from err
 
     if torch_classifier is None:
         torch_classifier = load_torch_classifier(
@@ -109,6 +144,7 @@ def load_classifier(
     weights: Path | None = None,
     preprocessing: Preprocessing | None = None,
     download: bool = False,
+    precision: str = "auto",
 ) -> BatchClassifier:
     """Build a classifier implementing the :class:`~lcfusion.core.ports.Classifier` port.
 
@@ -116,76 +152,117 @@ def load_classifier(
         name_or_path: ``"efficientnet_lite0"`` (default model, offline ImageNet weights),
             ``"resnet18"`` (the thesis' model; needs ``weights`` or torchvision's cache), or
             a path to an ``.onnx`` classifier.
-        device: ``"auto"`` (GPU when the chosen backend sees one), ``"cpu"`` or ``"cuda"``.
-        backend: ``"auto"`` (ONNX Runtime when installed, see the module docstring),
-            ``"torch"`` or ``"onnx"``.
-        threads: ONNX Runtime intra-op threads (default 2), or ``torch.set_num_threads``.
+        device: ``"auto"`` (GPU when the chosen backend sees one), ``"cpu"`` or ``"cuda"``
+            (OpenVINO runs on the CPU only).
+        backend: ``"auto"`` (OpenVINO, else ONNX Runtime, else torch; see the module
+            docstring), ``"torch"``, ``"onnx"`` (ONNX Runtime) or ``"openvino"``.
+        threads: intra-op threads of ONNX Runtime or OpenVINO (default 2), or
+            ``torch.set_num_threads``.
         weights: a state-dict file replacing the built-in model's default weights.
         preprocessing: replaces the model's default preprocessing (e.g.
             ``Preprocessing.thesis()``, the stretch-to-256 policy).
         download: let ResNet18 download torchvision's ImageNet weights when not cached.
+        precision: ``"auto"``, ``"f32"`` or ``"bf16"`` (OpenVINO only).
 
     Raises:
-        ClassifierError: unknown model or backend, missing or mismatched weights, a file
-            ONNX Runtime cannot load, or a failed export check with ``backend="onnx"``.
+        ClassifierError: unknown model, backend or precision, bf16 without OpenVINO (or on a
+            CPU without native bf16), missing or mismatched weights, a file the runtime
+            cannot load, or a failed export check with a named ONNX backend.
     """
     if backend not in BACKENDS:
         raise ClassifierError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if precision not in PRECISIONS:
+        raise ClassifierError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+    if precision == "bf16" and backend in ("torch", "onnx"):
+        raise ClassifierError(
+            f"precision 'bf16' needs the OpenVINO backend; backend {backend!r} runs f32 only"
+        )
     text = str(name_or_path)
-    if text.lower().endswith(".onnx"):
+    is_file = text.lower().endswith(".onnx")
+    if is_file:
         if backend == "torch":
             raise ClassifierError(f"{text} is an ONNX file; it cannot run with backend 'torch'")
-        if not onnx_runtime_available():
-            raise ClassifierError(f"{text} needs onnxruntime (pip install 'lcfusion[onnx]')")
-        from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
-
-        return OnnxClassifier(
-            Path(text), threads=threads, device=device, preprocessing=preprocessing
-        )
-    if text not in BUILTIN_MODELS:
+        if not Path(text).is_file():
+            raise ClassifierError(f"ONNX model {text} does not exist")
+    elif text not in BUILTIN_MODELS:
         raise ClassifierError(
             f"unknown model {text!r}: use one of {', '.join(BUILTIN_MODELS)} or a .onnx file"
         )
-    if backend == "auto":
-        use_onnx = onnx_runtime_available() and (device != "cuda" or _onnx_runtime_has_cuda())
-        backend = "onnx" if use_onnx else "torch"
-        if use_onnx:
-            try:
-                return _load_onnx(text, device, threads, weights, preprocessing, download)
-            except ClassifierError as err:
-                _log.warning(
-                    "ONNX Runtime path failed for %s (%s); falling back to torch", text, err
-                )
-                backend = "torch"
-    if backend == "onnx":
-        if not onnx_runtime_available():
-            raise ClassifierError("backend 'onnx' needs onnxruntime (pip install 'lcfusion[onnx]')")
-        return _load_onnx(text, device, threads, weights, preprocessing, download)
-    try:
-        from lcfusion.adapters.classifiers.torch_models import load_torch_classifier
-    except ImportError as err:
+    order = _auto_order(device, precision, is_file) if backend == "auto" else [backend]
+    if not order:
+        needs = "openvino, on the CPU" if precision == "bf16" else "openvino or onnxruntime"
         raise ClassifierError(
-            f"model {text} needs torch, torchvision and timm (pip install 'lcfusion[torch]'): {err}"
-        ) from err
-    return load_torch_classifier(
-        text,
-        weights,
-        device=device,
-        threads=threads,
-        preprocessing=preprocessing,
-        download=download,
-    )
+            f"{text} with device {device!r} and precision {precision!r} needs {needs} "
+            "(pip install 'lcfusion[openvino]')"
+        )
+    for candidate in order[:-1]:
+        try:
+            return _load(
+                candidate, text, device, threads, weights, preprocessing, download, precision
+            )
+        except ClassifierError as err:
+            _log.warning("backend %s failed for %s (%s); trying the next", candidate, text, err)
+    return _load(order[-1], text, device, threads, weights, preprocessing, download, precision)
 
 
-def _load_onnx(
-    name: str,
+def _auto_order(device: str, precision: str, is_file: bool) -> list[str]:
+    """The backends ``backend="auto"`` tries, in order, for this device and precision."""
+    order = []
+    if device != "cuda" and openvino_available():
+        order.append("openvino")
+    if precision != "bf16":
+        if onnx_runtime_available() and (device != "cuda" or _onnx_runtime_has_cuda()):
+            order.append("onnx")
+        if not is_file:
+            order.append("torch")
+    return order
+
+
+def _load(
+    backend: str,
+    name_or_path: str,
     device: str,
     threads: int | None,
     weights: Path | None,
     preprocessing: Preprocessing | None,
     download: bool,
+    precision: str,
 ) -> BatchClassifier:
+    """One backend's classifier for a built-in model name or an ``.onnx`` path."""
+    if backend == "torch":
+        try:
+            from lcfusion.adapters.classifiers.torch_models import load_torch_classifier
+        except ImportError as err:
+            raise ClassifierError(
+                f"model {name_or_path} needs torch, torchvision and timm "
+                f"(pip install 'lcfusion[torch]'): {err}"
+            ) from err
+        return load_torch_classifier(
+            name_or_path,
+            weights,
+            device=device,
+            threads=threads,
+            preprocessing=preprocessing,
+            download=download,
+        )
+    if backend == "openvino" and not openvino_available():
+        raise ClassifierError(
+            "backend 'openvino' needs openvino (pip install 'lcfusion[openvino]')"
+        )
+    if backend == "onnx" and not onnx_runtime_available():
+        raise ClassifierError("backend 'onnx' needs onnxruntime (pip install 'lcfusion[onnx]')")
+    if name_or_path in BUILTIN_MODELS:
+        # The export carries the preprocessing in its metadata.
+        path = cached_onnx_export(name_or_path, weights, preprocessing, download)
+        preprocessing = None
+    else:
+        path = Path(name_or_path)
+    if backend == "openvino":
+        from lcfusion.adapters.classifiers.openvino_runtime import OpenVinoClassifier
+
+        return OpenVinoClassifier(
+            path, threads=threads, device=device, precision=precision, preprocessing=preprocessing
+        )
     from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
 
-    path = cached_onnx_export(name, weights, preprocessing, download)
-    return OnnxClassifier(path, threads=threads, device=device)
+    return OnnxClassifier(path, threads=threads, device=device, preprocessing=preprocessing)

@@ -1,8 +1,8 @@
 """The part every classifier backend shares: preprocess, one forward pass, softmax, top-k.
 
 A backend only supplies :meth:`BatchClassifier.forward` (float32 NCHW batch → logits); the
-crop handling and the post-processing are identical across torch and ONNX Runtime, so their
-outputs differ only by what the networks compute.
+crop handling and the post-processing are identical across torch, ONNX Runtime and OpenVINO,
+so their outputs differ only by what the networks compute (and at which precision).
 """
 
 from __future__ import annotations
@@ -23,7 +23,13 @@ from lcfusion.core.preprocessing import (
 from lcfusion.core.types import Prediction, UInt8Image
 from lcfusion.errors import ClassifierError
 
-__all__ = ["BatchClassifier"]
+__all__ = ["DEFAULT_THREADS", "PRECISIONS", "BatchClassifier"]
+
+#: Default intra-op thread count of the ONNX Runtime and OpenVINO backends (the thesis'
+#: robot had 2 cores).
+DEFAULT_THREADS = 2
+#: Accepted values of a classifier's ``precision`` setting (``"bf16"``: OpenVINO only).
+PRECISIONS: tuple[str, ...] = ("auto", "f32", "bf16")
 
 
 class BatchClassifier(ABC):
@@ -55,12 +61,17 @@ class BatchClassifier(ABC):
     @property
     @abstractmethod
     def backend(self) -> str:
-        """The inference engine: ``"torch"`` or ``"onnx"``."""
+        """The inference engine: ``"torch"``, ``"onnx"`` (ONNX Runtime) or ``"openvino"``."""
 
     @property
     @abstractmethod
     def device(self) -> str:
         """Where the network runs: ``"cpu"`` or ``"cuda"``."""
+
+    @property
+    def precision(self) -> str:
+        """Arithmetic of the forward pass: ``"f32"`` (a backend running bf16 overrides this)."""
+        return "f32"
 
     @abstractmethod
     def forward(self, batch: Float32Array) -> NDArray[np.floating]:

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lcfusion.adapters.classifiers.onnx_runtime import SPEC_METADATA_KEY, OnnxClassifier
+from lcfusion.adapters.classifiers.onnx_file import SPEC_METADATA_KEY
+from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
 from lcfusion.adapters.classifiers.torch_models import TorchClassifier
 from lcfusion.core.preprocessing import preprocess_batch, softmax
 from lcfusion.core.types import UInt8Image

@@ -35,7 +35,10 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--weights", type=Path, help="state-dict file for the built-in model")
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"))
-    parser.add_argument("--backend", choices=("auto", "torch", "onnx"))
+    parser.add_argument("--backend", choices=("auto", "torch", "onnx", "openvino"))
+    parser.add_argument(
+        "--precision", choices=("auto", "f32", "bf16"), help="bf16: OpenVINO backend only"
+    )
     parser.add_argument("--threads", type=int, help="inference threads")
     parser.add_argument("--all", action="store_true", help="every cluster in view, not the closest")
     parser.add_argument("--voting", choices=("cumulative", "simple"))
@@ -63,6 +66,7 @@ def _settings(args: argparse.Namespace) -> DetectorConfig:
             "weights": args.weights,
             "device": args.device,
             "backend": args.backend,
+            "precision": args.precision,
             "threads": args.threads,
         },
         pipeline={
@@ -76,6 +80,7 @@ def _settings(args: argparse.Namespace) -> DetectorConfig:
 
 def detect_command(args: argparse.Namespace) -> int:
     """Run one detection; print a table (or JSON with --json) and write the output files."""
+    from lcfusion.adapters.classifiers import describe_classifier
     from lcfusion.app.bootstrap import build_pipeline
     from lcfusion.app.detect_files import load_detect_inputs, write_detect_outputs
 
@@ -89,8 +94,8 @@ def detect_command(args: argparse.Namespace) -> int:
         return 0
     print(
         f"{len(result.clusters)} clusters, {len(result.selected)} selected, "
-        f"{len(result.detections)} detections ({pipeline.classifier.name}, "
-        f"{result.timing_ms['total']:.1f} ms, network {result.timing_ms['classify']:.1f} ms)"
+        f"{len(result.detections)} detections; {describe_classifier(pipeline.classifier)}: "
+        f"{result.timing_ms['total']:.1f} ms, network {result.timing_ms['classify']:.1f} ms"
     )
     if result.detections:
         print(f"{'#':>2}  {'label':<24} {'score':>6} {'p':>5} {'dist m':>7} {'bear deg':>8}  box")

@@ -1,0 +1,201 @@
+"""The OpenVINO adapter: precision, dynamic batch, devices; the real model against ONNX Runtime.
+
+The hand-built graphs need only onnx and openvino; the real EfficientNet-Lite0 tests use the
+session's validated export (torch builds it once) and ONNX Runtime as the f32 reference.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+import pytest
+
+onnx = pytest.importorskip("onnx")
+pytest.importorskip("openvino")
+
+from tests.adapters.classifiers.onnx_models import (  # noqa: E402
+    colour_metadata,
+    mean_colour_model,
+)
+from tests.conftest import SHARED_DATA  # noqa: E402
+from tests.e2e.test_detect_cli import coffee_and_cat_scene  # noqa: E402
+
+from lcfusion.adapters.classifiers import openvino_runtime  # noqa: E402
+from lcfusion.adapters.classifiers.openvino_runtime import (  # noqa: E402
+    AUTO_PRECISION,
+    SHAPE_CACHE,
+    OpenVinoClassifier,
+    cpu_has_native_bf16,
+)
+from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig  # noqa: E402
+from lcfusion.core.ports import Classifier  # noqa: E402
+from lcfusion.errors import ClassifierError  # noqa: E402
+
+if TYPE_CHECKING:
+    from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
+
+needs_bf16 = pytest.mark.skipif(
+    not cpu_has_native_bf16(), reason="this CPU has no native bf16 (OpenVINO lists no BF16)"
+)
+
+
+def solid(rgb: tuple[int, int, int], height: int = 20, width: int = 30) -> np.ndarray:
+    crop = np.empty((height, width, 3), dtype=np.uint8)
+    crop[...] = rgb
+    return crop
+
+
+@pytest.fixture
+def colour_model(tmp_path: Path) -> Path:
+    return mean_colour_model(tmp_path / "colours.onnx", metadata=colour_metadata())
+
+
+def test_it_implements_the_port_and_reports_backend_device_and_precision(
+    colour_model: Path,
+) -> None:
+    classifier = OpenVinoClassifier(colour_model, precision="f32")
+    assert isinstance(classifier, Classifier)
+    assert (classifier.backend, classifier.device, classifier.precision) == (
+        "openvino",
+        "cpu",
+        "f32",
+    )
+    assert (classifier.path, classifier.threads) == (colour_model, 2)
+
+
+def test_every_batch_size_runs_and_only_the_recent_compiled_shapes_are_kept(
+    colour_model: Path,
+) -> None:
+    classifier = OpenVinoClassifier(colour_model, precision="f32")
+    colours = [(255, 0, 0), (0, 255, 0), (0, 0, 255)]
+    names = ["red", "green", "blue"]
+    sizes = (1, 3, 15, 64, 3, 1, 2, 4, 5, 6, 7, 1)
+    for size in sizes:
+        crops = [solid(colours[i % 3], 10 + i % 7, 12 + i % 5) for i in range(size)]
+        labels = [p.top1[0] for p in classifier.classify(crops)]
+        assert labels == [names[i % 3] for i in range(size)]
+    assert classifier.forward_calls == len(sizes)
+    # One compiled model per batch size, the SHAPE_CACHE most recently used kept (oldest first).
+    assert SHAPE_CACHE == 6
+    assert classifier.compiled_batch_sizes == (2, 4, 5, 6, 7, 1)
+
+
+def test_a_file_with_a_fixed_batch_size_runs_other_batch_sizes(tmp_path: Path) -> None:
+    path = mean_colour_model(tmp_path / "batch1.onnx", metadata=colour_metadata(), batch=1)
+    classifier = OpenVinoClassifier(path, precision="f32")
+    crops = [solid((0, 0, 255)), solid((255, 0, 0)), solid((0, 255, 0))]
+    assert [p.top1[0] for p in classifier.classify(crops)] == ["blue", "red", "green"]
+    (red,) = classifier.classify([solid((255, 0, 0))], top_k=1)
+    assert red.top1[1] == pytest.approx(math.e / (math.e + 2.0 + math.exp(1.0 / 3.0)), rel=1e-5)
+
+
+@needs_bf16
+def test_bf16_is_used_when_asked_and_auto_stays_f32(colour_model: Path) -> None:
+    classifier = OpenVinoClassifier(colour_model, precision="bf16")
+    assert classifier.precision == "bf16"
+    assert classifier.classify([solid((0, 255, 0))])[0].top1[0] == "green"
+    assert OpenVinoClassifier(colour_model).precision == AUTO_PRECISION == "f32"
+
+
+def test_bf16_is_refused_on_a_cpu_without_it(
+    colour_model: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(openvino_runtime, "cpu_has_native_bf16", lambda _core=None: False)
+    assert OpenVinoClassifier(colour_model).precision == "f32"
+    with pytest.raises(ClassifierError, match=r"precision 'bf16' needs a CPU with native bf16"):
+        OpenVinoClassifier(colour_model, precision="bf16")
+
+
+def test_bad_precision_device_and_threads_are_classifier_errors(colour_model: Path) -> None:
+    with pytest.raises(ClassifierError, match=r"precision must be one of .* got 'fp16'"):
+        OpenVinoClassifier(colour_model, precision="fp16")
+    for device in ("cuda", "gpu", "tpu"):
+        with pytest.raises(ClassifierError, match=rf"'auto' or 'cpu' .* got '{device}'"):
+            OpenVinoClassifier(colour_model, device=device)
+    with pytest.raises(ClassifierError, match=r"threads must be positive, got -1"):
+        OpenVinoClassifier(colour_model, threads=-1)
+    assert OpenVinoClassifier(colour_model, threads=1, device="auto").threads == 1
+
+
+def test_a_file_that_is_not_an_image_classifier_is_refused(tmp_path: Path) -> None:
+    path = mean_colour_model(tmp_path / "grey.onnx", metadata=colour_metadata(), channels=1)
+    with pytest.raises(ClassifierError, match=r"grey.onnx must have one \(N, 3, H, W\) input"):
+        OpenVinoClassifier(path)
+
+
+# -- the real model ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def effnet_f32(effnet_onnx_path: Path) -> OpenVinoClassifier:
+    """The session's validated EfficientNet-Lite0 export, compiled by OpenVINO in f32."""
+    return OpenVinoClassifier(effnet_onnx_path, precision="f32")
+
+
+@pytest.fixture(scope="module")
+def effnet_bf16(effnet_onnx_path: Path) -> OpenVinoClassifier:
+    """The same export compiled in bf16 (skips on a CPU without native bf16)."""
+    if not cpu_has_native_bf16():
+        pytest.skip("this CPU has no native bf16 (OpenVINO lists no BF16)")
+    return OpenVinoClassifier(effnet_onnx_path, precision="bf16")
+
+
+@pytest.fixture(scope="module")
+def real_crops(photo_crops: list[np.ndarray]) -> list[np.ndarray]:
+    """scikit-image's photos, and the ImageNet-class photos of ../shared/data where present."""
+    paths = sorted((SHARED_DATA / "objects").glob("*.JPEG"))
+    photos = [cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB) for path in paths]
+    return [*photo_crops, *photos]
+
+
+@pytest.mark.torch
+# bf16 keeps 8 bits of mantissa: probabilities move by up to a few hundredths.
+@pytest.mark.parametrize(("precision", "tolerance"), [("f32", 1e-4), ("bf16", 0.1)])
+def test_top1_and_probabilities_match_onnx_runtime_on_real_photos(
+    precision: str,
+    tolerance: float,
+    request: pytest.FixtureRequest,
+    effnet_onnx: OnnxClassifier,
+    real_crops: list[np.ndarray],
+) -> None:
+    classifier: OpenVinoClassifier = request.getfixturevalue(f"effnet_{precision}")
+    assert classifier.precision == precision
+    reference = effnet_onnx.probabilities(real_crops)
+    probabilities = classifier.probabilities(real_crops)
+    np.testing.assert_array_equal(probabilities.argmax(axis=1), reference.argmax(axis=1))
+    assert float(np.abs(probabilities - reference).max()) < tolerance
+    (espresso,) = classifier.classify([real_crops[0]], top_k=1)
+    assert espresso.top1 == ("espresso", pytest.approx(0.957, abs=0.01))
+
+
+@pytest.mark.torch
+def test_a_crops_output_does_not_depend_on_its_batch(
+    effnet_f32: OpenVinoClassifier, photo_crops: list[np.ndarray]
+) -> None:
+    crops = [photo_crops[i % len(photo_crops)] for i in range(64)]
+    full = effnet_f32.probabilities(crops)
+    for size in (1, 3, 15):
+        np.testing.assert_allclose(effnet_f32.probabilities(crops[:size]), full[:size], atol=1e-5)
+
+
+@pytest.mark.torch
+def test_the_pipeline_finds_the_same_objects_in_f32_and_bf16(
+    effnet_onnx: OnnxClassifier, effnet_f32: OpenVinoClassifier, effnet_bf16: OpenVinoClassifier
+) -> None:
+    scene = coffee_and_cat_scene()
+    found = []
+    for classifier in (effnet_onnx, effnet_f32, effnet_bf16):
+        pipeline = DetectionPipeline(
+            classifier, scene.camera, scene.extrinsic, PipelineConfig(selection="all")
+        )
+        result = pipeline.detect(scene.scan, scene.image)
+        found.append([(d.label, d.box.as_xyxy()) for d in result.detections])
+    reference, f32, bf16 = found
+    assert f32 == reference
+    assert reference[0][0] == "espresso"
+    # bf16 keeps the labels here but may pick another of a cluster's boxes in the vote.
+    assert [label for label, _ in bf16] == [label for label, _ in reference]
