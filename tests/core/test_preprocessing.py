@@ -5,6 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from lcfusion.core.preprocessing import (
     IMAGENET_MEAN,
@@ -219,6 +222,24 @@ def test_top_k_orders_best_first_and_breaks_ties_by_class_index() -> None:
     assert first.top_k == (("b", 0.6), ("c", 0.3))
     assert second.top_k == (("a", 0.4), ("c", 0.4))
     assert len(top_k_predictions(probs, ["a", "b", "c"], k=10)[0].top_k) == 3
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    arrays(
+        np.float64,
+        st.tuples(st.integers(1, 12), st.integers(1, 40)),
+        elements=st.sampled_from([0.0, 0.1, 0.25, 0.5, 1.0]) | st.floats(0.0, 1.0),
+    ),
+    st.integers(1, 45),
+)
+def test_top_k_picks_what_a_full_stable_sort_picks_even_with_ties(
+    probs: np.ndarray, k: int
+) -> None:
+    labels = [f"c{i}" for i in range(probs.shape[1])]
+    expected = np.argsort(-probs, axis=1, kind="stable")[:, :k]
+    got = top_k_predictions(probs, labels, k)
+    assert [[labels.index(name) for name, _ in p.top_k] for p in got] == expected.tolist()
 
 
 def test_top_k_rejects_a_label_count_that_does_not_match() -> None:

@@ -279,7 +279,7 @@ def preprocess_batch(crops: Sequence[UInt8Image], spec: Preprocessing) -> Float3
     views (e.g. from :func:`crop_boxes`); only the resized pixels are copied.
     """
     size = spec.input_size
-    batch = np.empty((len(crops), 3, size, size), dtype=np.float32)
+    pixels = np.empty((len(crops), 3, size, size), dtype=np.uint8)
     step = -1 if spec.channel_order is ChannelOrder.BGR else 1
     mean = np.asarray(spec.mean, dtype=np.float32)[::step].reshape(3, 1, 1)
     std = np.asarray(spec.std, dtype=np.float32)[::step].reshape(3, 1, 1)
@@ -287,9 +287,10 @@ def preprocess_batch(crops: Sequence[UInt8Image], spec: Preprocessing) -> Float3
     offset = -mean / std
     for i, crop in enumerate(crops):
         _check_image(crop, f"crop {i}")
-        chw = _resized_square(crop, spec).transpose(2, 0, 1)[::step]  # a view, no copy
-        np.multiply(chw, scale, out=batch[i])
-        batch[i] += offset
+        pixels[i] = _resized_square(crop, spec).transpose(2, 0, 1)[::step]
+    # One pass over the whole batch: x · (1/255)/std − mean/std, in float32.
+    batch: Float32Array = np.multiply(pixels, scale, dtype=np.float32)
+    batch += offset
     return batch
 
 
@@ -300,6 +301,30 @@ def softmax(logits: NDArray[np.floating], axis: int = -1) -> NDArray[np.float64]
     exp = np.exp(shifted)
     result: NDArray[np.float64] = exp / exp.sum(axis=axis, keepdims=True)
     return result
+
+
+def _top_k_indices(probs: NDArray[np.float64], k: int) -> NDArray[np.intp]:
+    """Per row, the indices of the ``k`` largest values, largest first, ties by lower index.
+
+    The same as ``np.argsort(-probs, axis=1, kind="stable")[:, :k]``: a partition finds each
+    row's ``k`` largest (sorted by index, then by value, stably); rows where values equal to
+    the ``k``-th largest reach past it, the only case a partition may choose differently,
+    are sorted in full. For 1000 classes that is ≈ 5× cheaper than sorting every row.
+    """
+    if k >= probs.shape[1]:
+        full: NDArray[np.intp] = np.argsort(-probs, axis=1, kind="stable")[:, :k]
+        return full
+    chosen = np.argpartition(-probs, k - 1, axis=1)[:, :k]
+    chosen.sort(axis=1)
+    values = np.take_along_axis(probs, chosen, axis=1)
+    order: NDArray[np.intp] = np.take_along_axis(
+        chosen, np.argsort(-values, axis=1, kind="stable"), axis=1
+    )
+    kth = np.minimum.reduce(values, axis=1)
+    tied = np.count_nonzero(probs >= kth[:, None], axis=1) > k
+    if tied.any():
+        order[tied] = np.argsort(-probs[tied], axis=1, kind="stable")[:, :k]
+    return order
 
 
 def top_k_predictions(
@@ -317,7 +342,7 @@ def top_k_predictions(
     if k <= 0:
         raise ClassifierError(f"top_k must be positive, got {k}")
     k = min(k, probs.shape[1])
-    order = np.argsort(-probs, axis=1, kind="stable")[:, :k]
+    order = _top_k_indices(probs, k)
     return [
         Prediction(tuple((labels[int(j)], float(row[j])) for j in idx))
         for row, idx in zip(probs, order, strict=True)

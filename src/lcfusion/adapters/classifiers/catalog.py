@@ -1,7 +1,7 @@
 """The built-in models: names, label sets, specs, weights locations and the export cache.
 
 Torch-free on purpose: with an exported model in the cache, :func:`load_classifier` runs
-EfficientNet-Lite0 through ONNX Runtime without importing torch.
+EfficientNet-Lite0 through OpenVINO or ONNX Runtime without importing torch.
 """
 
 from __future__ import annotations
