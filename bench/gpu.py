@@ -55,6 +55,11 @@ from typing import Any
 import numpy as np
 import torch
 
+# The scripts of bench/ share small helpers; this folder is on sys.path when run as a script.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from timing_stats import summary
+
 from lcfusion.adapters.classifiers import BatchClassifier, load_classifier
 from lcfusion.adapters.classifiers.catalog import resnet18_spec
 from lcfusion.adapters.classifiers.torch_models import TorchClassifier
@@ -134,17 +139,6 @@ def crops(count: int) -> list[UInt8Image]:
             boxes.append(BoxProposal(x0, 300 - height, x0 + 110, 300 + height // 4, index=index))
     pool = crop_boxes(image, boxes)
     return [pool[i % len(pool)] for i in range(count)]
-
-
-def summary(samples_ms: Sequence[float]) -> dict[str, float]:
-    """Median, p90, p99 and count of a list of milliseconds."""
-    values = np.asarray(samples_ms, dtype=np.float64)
-    return {
-        "median": float(np.median(values)),
-        "p90": float(np.percentile(values, 90)),
-        "p99": float(np.percentile(values, 99)),
-        "n": int(values.size),
-    }
 
 
 def onnx_runtime_cuda() -> bool:

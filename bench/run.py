@@ -49,6 +49,7 @@ from thesis_baseline import (
     baseline_localise,
     closest_in_view,
 )
+from timing_stats import summary
 
 from lcfusion.adapters.classifiers import describe_classifier, imagenet_labels
 from lcfusion.app.bootstrap import build_pipeline
@@ -140,17 +141,6 @@ def real_scans() -> list[tuple[str, LaserScan]]:
             topics = [t.name for t in reader.topics() if t.msgtype == "sensor_msgs/msg/LaserScan"]
             scans += [(bag.name, scan_from_msg(m.decode())) for m in reader.messages(topics)]
     return scans
-
-
-def summary(samples_ms: Sequence[float]) -> dict[str, float]:
-    """Median, p90, p99 and count of a list of milliseconds."""
-    values = np.asarray(samples_ms, dtype=np.float64)
-    return {
-        "median": float(np.median(values)),
-        "p90": float(np.percentile(values, 90)),
-        "p99": float(np.percentile(values, 99)),
-        "n": int(values.size),
-    }
 
 
 def timed(function: Callable[[], object]) -> float:
