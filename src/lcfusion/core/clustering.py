@@ -182,10 +182,7 @@ def _segment_medians(
     if chosen.size == 0:
         return [0.0] * n_segments, present
     kept = values[chosen]
-    # Sorted by segment, then value: a stable sort by value, then a stable (radix) sort of the
-    # segment numbers in that order, i.e. np.lexsort((kept, in_segment)) at half its cost.
-    by_value = kept.argsort(kind="stable")
-    ordered = kept.take(by_value.take(in_segment.take(by_value).argsort(kind="stable")))
+    ordered = kept[np.lexsort((kept, in_segment))]
     first = counts.cumsum() - counts
     last = ordered.size - 1
     # Absent segments index first − 1 ≥ −1 or beyond the end: clipped, then ignored.
@@ -239,8 +236,7 @@ def _pixel_summaries(
     """
     n_clusters = starts.size
     if camera is None:
-        nothing: list[None] = [None] * n_clusters
-        return list(nothing), list(nothing), list(nothing)
+        return [None] * n_clusters, [None] * n_clusters, [None] * n_clusters
     fast = project_undistorted(camera_xyz, camera, convention)
     if fast is None:
         projection = project_points(camera_xyz, camera, convention)

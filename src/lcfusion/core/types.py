@@ -190,6 +190,7 @@ class Transform3D:
         translation_m: (3,) translation, metres, expressed in the target frame.
         source: name of the frame points come from.
         target: name of the frame points go to.
+        translation_only: derived, True when ``rotation`` is exactly the identity.
     """
 
     rotation: FloatArray
@@ -339,7 +340,7 @@ class Transform3D:
         """Map (N, 3) points (metres) from ``source`` to ``target``.
 
         With an identity rotation only ``t`` is added: the same values as the product with
-        the identity for finite points, at a third of the cost.
+        the identity for finite points, at about half the cost.
         """
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
         if self.translation_only:
