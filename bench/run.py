@@ -282,10 +282,44 @@ def bench_end_to_end(
 ) -> dict[str, Any]:
     """Scan + image → labelled detection of the closest object, per stage, interleaved.
 
-    Stops early (after at least 5 frames) once ``budget_s`` seconds have passed.
+    The network's own time is the classifier's ``forward`` (timed by wrapping it for this
+    run): "overhead outside the network" is everything else of a frame, crop resizing and
+    normalisation included; the overhead outside the pipeline's ``classify`` stage (which
+    holds those) is reported beside it. Stops early (after at least 5 frames) once
+    ``budget_s`` seconds have passed.
     """
     camera = CAMERAS[size]
     image, scan = frame_image(camera), lms200_scan()
+    classifier = pipeline.classifier
+    forward_ms: list[float] = []
+    network = getattr(classifier, "forward", None)
+    if network is not None:
+
+        def timed_forward(batch: Any) -> Any:
+            start = time.perf_counter()
+            logits = network(batch)
+            forward_ms.append((time.perf_counter() - start) * 1e3)
+            return logits
+
+        classifier.forward = timed_forward  # type: ignore[attr-defined]
+    try:
+        return _end_to_end(frames, pipeline, thesis, camera, image, scan, budget_s, forward_ms)
+    finally:
+        if network is not None:
+            del classifier.forward  # type: ignore[attr-defined]
+
+
+def _end_to_end(
+    frames: int,
+    pipeline: DetectionPipeline,
+    thesis: ThesisResNet18,
+    camera: CameraModel,
+    image: UInt8Image,
+    scan: LaserScan,
+    budget_s: float,
+    forward_ms: list[float],
+) -> dict[str, Any]:
+    """:func:`bench_end_to_end`'s frames; ``forward_ms`` collects the network's times."""
     ours = DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, pipeline.config)
     config = ours.config
     for _ in range(2):  # warm-up (first ONNX / torch calls allocate)
@@ -293,6 +327,7 @@ def bench_end_to_end(
         baseline_detect(scan, image, camera, EXTRINSIC, thesis, config.clustering, config.proposals)
     base_laps: dict[str, list[float]] = {stage: [] for stage in STAGES}
     our_laps: dict[str, list[float]] = {}
+    forward_ms.clear()
     detections = 0
     deadline = time.perf_counter() + budget_s
     for index in range(frames):
@@ -308,14 +343,20 @@ def bench_end_to_end(
         )
         for stage, ms in base.timing_ms.items():
             base_laps[stage].append(ms)
-    overhead = [t - c for t, c in zip(our_laps["total"], our_laps["classify"], strict=True)]
-    return {
+    outside_classify = [t - c for t, c in zip(our_laps["total"], our_laps["classify"], strict=True)]
+    result: dict[str, Any] = {
         "frames": frames,
         "detections_per_frame": detections / frames,
         "baseline_ms": {stage: summary(v) for stage, v in base_laps.items()},
         "lcfusion_ms": {stage: summary(v) for stage, v in our_laps.items()},
-        "lcfusion_overhead_outside_network_ms": summary(overhead),
+        "lcfusion_overhead_outside_classify_ms": summary(outside_classify),
     }
+    if len(forward_ms) == len(our_laps["total"]):  # one forward pass a frame
+        result["lcfusion_ms"]["network (forward pass)"] = summary(forward_ms)
+        result["lcfusion_overhead_outside_network_ms"] = summary(
+            [t - f for t, f in zip(our_laps["total"], forward_ms, strict=True)]
+        )
+    return result
 
 
 #: Opt-in variants of the all-objects run: their settings, as the tables name them.
@@ -438,7 +479,9 @@ def print_table(results: dict[str, Any]) -> None:
             print(_row(f"baseline: {stage}", e2e["baseline_ms"][stage]))
         for stage, stats in e2e["lcfusion_ms"].items():
             print(_row(f"lcfusion: {stage}", stats))
-        print(_row("lcfusion: total − classify", e2e["lcfusion_overhead_outside_network_ms"]))
+        print(_row("lcfusion: total − classify", e2e["lcfusion_overhead_outside_classify_ms"]))
+        if "lcfusion_overhead_outside_network_ms" in e2e:
+            print(_row("lcfusion: total − network", e2e["lcfusion_overhead_outside_network_ms"]))
     every = results["all_objects"]
     print(
         f"all objects: {every['objects_selected']} clusters, {every['boxes']} boxes "
@@ -534,8 +577,15 @@ def markdown_table(results: dict[str, Any]) -> str:
         rows += [(f"{size} baseline: {k}", v) for k, v in figures["baseline_ms"].items()]
         rows += [(f"{size} lcfusion: {k}", v) for k, v in figures["lcfusion_ms"].items()]
         rows.append(
-            (f"{size} lcfusion: total − classify", figures["lcfusion_overhead_outside_network_ms"])
+            (f"{size} lcfusion: total − classify", figures["lcfusion_overhead_outside_classify_ms"])
         )
+        if "lcfusion_overhead_outside_network_ms" in figures:
+            rows.append(
+                (
+                    f"{size} lcfusion: total − network",
+                    figures["lcfusion_overhead_outside_network_ms"],
+                )
+            )
     for name, stats in rows:
         lines.append(
             f"| {name} | {stats['median']:.3f} | {stats['p90']:.3f} | {stats['p99']:.3f} |"
@@ -620,9 +670,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         / local[f"lcfusion: DBSCAN ({config.clustering.backend})"]["median"],
         "end_to_end_speedup": headline["end_to_end_hz"]["lcfusion"]
         / headline["end_to_end_hz"]["baseline"],
-        "overhead_outside_network_frac": e2e["lcfusion_overhead_outside_network_ms"]["median"]
+        "overhead_outside_classify_frac": e2e["lcfusion_overhead_outside_classify_ms"]["median"]
         / e2e["lcfusion_ms"]["classify"]["median"],
     }
+    if "lcfusion_overhead_outside_network_ms" in e2e:
+        results["ratios"]["overhead_outside_network_frac"] = (
+            e2e["lcfusion_overhead_outside_network_ms"]["median"]
+            / e2e["lcfusion_ms"]["network (forward pass)"]["median"]
+        )
     results["wall_s"] = time.perf_counter() - started
     results["load_average_at_end"] = os.getloadavg()[0]
     print_table(results)
