@@ -149,7 +149,8 @@ def speed_of(backend: str, precision: str, threads: int, repeats: int) -> dict[s
     result = {}
     for size in BATCH_SIZES:
         batch = preprocess_batch(crops[:size], classifier.spec.preprocessing)
-        classifier.forward(batch)  # compiles OpenVINO's model for this batch size
+        for _ in range(3):  # OpenVINO compiles a model for a batch size seen 3 times
+            classifier.forward(batch)
 
         def forward(batch: NDArray[np.float32] = batch) -> object:
             return classifier.forward(batch)

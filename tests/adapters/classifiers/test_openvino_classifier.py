@@ -27,6 +27,7 @@ from tests.e2e.test_detect_cli import coffee_and_cat_scene  # noqa: E402
 from lcfusion.adapters.classifiers import openvino_runtime  # noqa: E402
 from lcfusion.adapters.classifiers.openvino_runtime import (  # noqa: E402
     AUTO_PRECISION,
+    HOT_AFTER,
     SHAPE_CACHE,
     OpenVinoClassifier,
     cpu_has_native_bf16,
@@ -67,7 +68,7 @@ def test_it_implements_the_port_and_reports_backend_device_and_precision(
     assert (classifier.path, classifier.threads) == (colour_model, 2)
 
 
-def test_every_batch_size_runs_and_only_the_recent_compiled_shapes_are_kept(
+def test_every_batch_size_runs_and_only_recurring_sizes_get_their_own_model(
     colour_model: Path,
 ) -> None:
     classifier = OpenVinoClassifier(colour_model, precision="f32")
@@ -79,9 +80,39 @@ def test_every_batch_size_runs_and_only_the_recent_compiled_shapes_are_kept(
         labels = [p.top1[0] for p in classifier.classify(crops)]
         assert labels == [names[i % 3] for i in range(size)]
     assert classifier.forward_calls == len(sizes)
-    # One compiled model per batch size, the SHAPE_CACHE most recently used kept (oldest first).
-    assert SHAPE_CACHE == 6
-    assert classifier.compiled_batch_sizes == (2, 4, 5, 6, 7, 1)
+    # Only batch size 1 came HOT_AFTER (3) times; the others ran on the dynamic-batch model.
+    assert HOT_AFTER == 3
+    assert classifier.compiled_batch_sizes == (1,)
+
+
+def test_a_static_model_gives_the_dynamic_models_logits(colour_model: Path) -> None:
+    classifier = OpenVinoClassifier(colour_model, precision="f32")
+    batch = np.random.default_rng(0).uniform(-1.0, 1.0, (5, 3, 8, 8)).astype(np.float32)
+    on_dynamic = [classifier.forward(batch) for _ in range(HOT_AFTER - 1)]
+    assert classifier.compiled_batch_sizes == ()
+    on_static = classifier.forward(batch)
+    assert classifier.compiled_batch_sizes == (5,)
+    np.testing.assert_allclose(on_static, on_dynamic[0], rtol=1e-5, atol=1e-6)
+
+
+def test_at_most_shape_cache_static_models_are_kept_the_most_frequent_sizes(
+    colour_model: Path,
+) -> None:
+    classifier = OpenVinoClassifier(colour_model, precision="f32")
+    rng = np.random.default_rng(1)
+
+    def run(size: int, times: int) -> None:
+        batch = rng.uniform(-1.0, 1.0, (size, 3, 8, 8)).astype(np.float32)
+        for _ in range(times):
+            assert classifier.forward(batch).shape == (size, classifier.spec.n_classes)
+
+    for size in range(1, SHAPE_CACHE + 1):
+        run(size, HOT_AFTER + size)  # size 1 is the least frequent of these
+    assert classifier.compiled_batch_sizes == tuple(range(1, SHAPE_CACHE + 1))
+    run(20, HOT_AFTER)  # as frequent as size 1: no room is made for it
+    assert 20 not in classifier.compiled_batch_sizes
+    run(20, 2)  # now more frequent than size 1, which gives way
+    assert classifier.compiled_batch_sizes == (*range(2, SHAPE_CACHE + 1), 20)
 
 
 def test_a_file_with_a_fixed_batch_size_runs_other_batch_sizes(tmp_path: Path) -> None:

@@ -2,10 +2,16 @@
 
 The same files as :class:`~lcfusion.adapters.classifiers.onnx_runtime.OnnxClassifier`, with
 the same spec resolution (:func:`~.onnx_file.onnx_model_spec`; OpenVINO's ONNX reader keeps
-the file's metadata under ``rt_info["framework"]``). Each batch size gets its own compiled
-model with static shapes (≈ 0.1 s to compile, on first use; the :data:`SHAPE_CACHE` most
-recently used are kept): on this project's 2-core machine a batch of 14 crops took ≈ 56 ms
-that way against ≈ 65 ms through one model with a dynamic batch axis.
+the file's metadata under ``rt_info["framework"]``).
+
+Batch sizes: one compiled model with a dynamic batch axis runs any batch. A batch size that
+recurs (seen :data:`HOT_AFTER` times) also gets a model compiled for exactly that size, which
+is faster (14 crops: ≈ 56 ms against ≈ 65 ms on this project's 2-core machine) and takes
+≈ 0.13 s to compile, once. At most :data:`SHAPE_CACHE` of them are kept, those of the most
+frequent sizes (counts halve every :data:`COUNT_HALF_LIFE` calls, so the set follows the
+scene). A size seen once or twice, as when the number of objects changes from frame to frame,
+never waits for a compilation; memory stays bounded (each static model holds its own weights
+and activations: ≈ 40–60 MB for batches of 2–8 crops here).
 
 Precision (``precision``): ``"f32"``; ``"bf16"`` (most layers take bfloat16 inputs and
 weights, 8 bits of mantissa, and accumulate in f32), which needs a CPU with native bf16
@@ -24,7 +30,7 @@ openvino is imported only in this module.
 
 from __future__ import annotations
 
-from collections import OrderedDict
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -42,10 +48,21 @@ from lcfusion.adapters.classifiers.onnx_file import (
 from lcfusion.core.preprocessing import Float32Array, ModelSpec, Preprocessing
 from lcfusion.errors import ClassifierError
 
-__all__ = ["AUTO_PRECISION", "SHAPE_CACHE", "OpenVinoClassifier", "cpu_has_native_bf16"]
+__all__ = [
+    "AUTO_PRECISION",
+    "COUNT_HALF_LIFE",
+    "HOT_AFTER",
+    "SHAPE_CACHE",
+    "OpenVinoClassifier",
+    "cpu_has_native_bf16",
+]
 
-#: Compiled models (one per batch size) kept, most recently used first.
+#: Most models compiled for one batch size kept (besides the dynamic-batch model).
 SHAPE_CACHE = 6
+#: Calls of one batch size after which it gets a model compiled for it.
+HOT_AFTER = 3
+#: Calls after which every batch size's count is halved.
+COUNT_HALF_LIFE = 256
 
 #: What ``precision="auto"`` runs: f32 (bf16 changes too many answers; module docstring).
 AUTO_PRECISION = "f32"
@@ -131,27 +148,46 @@ class OpenVinoClassifier(OnnxFileClassifier):
             "INFERENCE_PRECISION_HINT": wanted,
             "PERFORMANCE_HINT": "LATENCY",
         }
-        self._requests: OrderedDict[int, ov.InferRequest] = OrderedDict()
-        compiled = self._compile(1)  # at load time: a model OpenVINO cannot run fails here
-        compiled_for = compiled.get_property("INFERENCE_PRECISION_HINT")
+        # At load time: a model OpenVINO cannot run fails here.
+        dynamic = self._compile(ov.PartialShape([-1, 3, *self._side]), "any batch size")
+        self._dynamic = dynamic.create_infer_request()
+        self._static: dict[int, ov.InferRequest] = {}
+        self._counts: Counter[int] = Counter()
+        self._calls = 0
+        compiled_for = dynamic.get_property("INFERENCE_PRECISION_HINT")
         self._precision = str(compiled_for.get_type_name())
         super().__init__(spec, path, threads)
 
-    def _compile(self, batch_size: int) -> ov.CompiledModel:
-        """Compile the model for ``batch_size`` crops (static shapes) and cache its request."""
+    def _compile(self, shape: ov.PartialShape, what: str) -> ov.CompiledModel:
+        """The model compiled for input ``shape`` (``what`` names it in the error)."""
         model = self._model.clone()
         try:
-            model.reshape(ov.PartialShape([batch_size, 3, *self._side]))
-            compiled = self._core.compile_model(model, "CPU", self._config)
+            model.reshape(shape)
+            return self._core.compile_model(model, "CPU", self._config)
         except Exception as err:  # shape inference or unsupported operators surface here
             raise ClassifierError(
-                f"OpenVINO cannot compile ONNX model {self._path_text} for a batch of "
-                f"{batch_size}: {err}"
+                f"OpenVINO cannot compile ONNX model {self._path_text} for {what}: {err}"
             ) from err
-        self._requests[batch_size] = compiled.create_infer_request()
-        while len(self._requests) > SHAPE_CACHE:
-            self._requests.popitem(last=False)
-        return compiled
+
+    def _request(self, batch_size: int) -> ov.InferRequest:
+        """The infer request for a batch: a static model for a frequent size, else dynamic."""
+        self._calls += 1
+        if self._calls % COUNT_HALF_LIFE == 0:
+            self._counts = Counter({n: c // 2 for n, c in self._counts.items() if c > 1})
+        self._counts[batch_size] += 1
+        request = self._static.get(batch_size)
+        if request is not None or self._counts[batch_size] < HOT_AFTER:
+            return request if request is not None else self._dynamic
+        if len(self._static) >= SHAPE_CACHE:
+            coldest = min(self._static, key=lambda n: self._counts[n])
+            if self._counts[coldest] >= self._counts[batch_size]:
+                return self._dynamic
+            del self._static[coldest]
+        compiled = self._compile(
+            ov.PartialShape([batch_size, 3, *self._side]), f"a batch of {batch_size}"
+        )
+        self._static[batch_size] = request = compiled.create_infer_request()
+        return request
 
     @property
     def backend(self) -> str:
@@ -165,8 +201,8 @@ class OpenVinoClassifier(OnnxFileClassifier):
 
     @property
     def compiled_batch_sizes(self) -> tuple[int, ...]:
-        """Batch sizes with a compiled model at hand, least recently used first."""
-        return tuple(self._requests)
+        """Batch sizes that have a model compiled for exactly them, ascending."""
+        return tuple(sorted(self._static))
 
     @property
     def precision(self) -> str:
@@ -175,13 +211,6 @@ class OpenVinoClassifier(OnnxFileClassifier):
 
     def forward(self, batch: Float32Array) -> NDArray[np.floating]:
         """One synchronous inference on the batch; returns (N, n_classes) logits (a copy)."""
-        size = batch.shape[0]
-        request = self._requests.get(size)
-        if request is None:
-            self._compile(size)
-            request = self._requests[size]
-        else:
-            self._requests.move_to_end(size)
-        outputs = request.infer({0: batch})
+        outputs = self._request(batch.shape[0]).infer({0: batch})
         result: NDArray[np.floating] = np.array(outputs[0])
         return result
