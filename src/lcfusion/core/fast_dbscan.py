@@ -44,15 +44,12 @@ from typing import Literal
 
 import numpy as np
 
+from lcfusion.core.neighbour_search import complex_squared, expand_ranges, sorted_reach
 from lcfusion.core.scan_order_dbscan import scan_order_labels
 from lcfusion.core.types import BoolArray, FloatArray, IntArray
 from lcfusion.errors import ClusteringError
 
 __all__ = ["breakpoint_labels", "fast_dbscan_labels", "neighbour_pairs"]
-
-#: Relative slack that keeps the candidate windows a superset under float rounding
-#: (8 units in the last place of the largest magnitude involved, see ``_sweep_candidates``).
-_SLACK = 1e-15
 
 
 def _check(features: FloatArray, eps: float) -> FloatArray:
@@ -71,9 +68,7 @@ def _squared_distances(x: FloatArray, i: IntArray, j: IntArray) -> FloatArray:
     # fl(d²) is bit-for-bit the value its kd-tree compares with eps².
     if x.shape[1] == 2:
         z = x.view(np.complex128).reshape(-1)
-        dz = z[j] - z[i]
-        d2: FloatArray = dz.real * dz.real + dz.imag * dz.imag
-        return d2
+        return complex_squared(z[j] - z[i])
     d2 = np.zeros(i.size)
     for k in range(x.shape[1]):
         dk = x[j, k] - x[i, k]
@@ -81,27 +76,12 @@ def _squared_distances(x: FloatArray, i: IntArray, j: IntArray) -> FloatArray:
     return d2
 
 
-def _expand(lo: IntArray, hi: IntArray, owner: IntArray) -> tuple[IntArray, IntArray]:
-    """All (owner[k], m) for m in [lo[k], hi[k]) — ragged ranges flattened with numpy."""
-    length = hi - lo
-    ends = length.cumsum()
-    total = int(ends[-1])
-    first = owner.repeat(length)
-    second = np.arange(total, dtype=np.int64) + (lo - (ends - length)).repeat(length)
-    return first, second
-
-
 def _sweep_windows(values: FloatArray, eps: float) -> tuple[IntArray, IntArray, IntArray]:
-    """Sort ``values``; the order and, per sorted position p, the window [lo, hi) of q > p.
-
-    A neighbour has fl((v_q − v_p)²) ≤ fl(eps²), hence v_q − v_p ≤ eps(1 + u)² in exact
-    arithmetic (u = 2⁻⁵³); searching for v_p + eps + slack with slack = 1e-15 (eps + max|v|)
-    ≥ 8u (eps + max|v|) keeps every such q inside the window despite the rounding of the sum.
-    """
+    """Sort ``values``; the order and, per sorted position p, the window [lo, hi) of q > p
+    (with the float margin of :func:`~.neighbour_search.sorted_reach`)."""
     order = values.argsort(kind="stable")
     ordered = values[order]
-    slack = _SLACK * (eps + max(abs(float(ordered[0])), abs(float(ordered[-1]))))
-    hi = ordered.searchsorted(ordered + (eps + slack), side="right")
+    hi = ordered.searchsorted(ordered + sorted_reach(ordered, eps), side="right")
     return order, _positions(values.size)[1:], hi
 
 
@@ -110,7 +90,7 @@ def _sweep_candidates(
 ) -> tuple[IntArray, IntArray, IntArray]:
     """Sort along ``axis``; candidate pairs (p, q), p < q sorted positions, and the order."""
     order, lo, hi = _sweep_windows(x[:, axis], eps)
-    first, second = _expand(lo, hi, lo - 1)
+    first, second, _ = expand_ranges(lo, hi, lo - 1)
     return order, first, second
 
 
@@ -143,7 +123,7 @@ def _grid_candidates(x: FloatArray, eps: float) -> tuple[IntArray, IntArray, Int
     hi = np.searchsorted(ordered, np.concatenate([ordered + 1, ordered + (height + 1)]), "right")
     next_lo = np.searchsorted(ordered, ordered + (height - 1), side="left")
     position = np.arange(1, key.size + 1, dtype=np.int64)
-    first, second = _expand(
+    first, second, _ = expand_ranges(
         np.concatenate([position, next_lo]), hi, np.concatenate([position, position]) - 1
     )
     return order, first, second
@@ -190,7 +170,7 @@ def _pairs(x: FloatArray, eps: float, method: str) -> tuple[IntArray, IntArray]:
     else:
         order, lo, hi = _sweep_windows(x[:, 1], eps)
         if int((hi - lo).sum()) <= _SWEEP_CANDIDATES_PER_POINT * n:
-            first, second = _expand(lo, hi, lo - 1)
+            first, second, _ = expand_ranges(lo, hi, lo - 1)
         else:
             order, first, second = _grid_candidates(x, eps)
     # Distances in sorted order (contiguous gathers); only the kept pairs are mapped back.

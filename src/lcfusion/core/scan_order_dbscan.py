@@ -28,31 +28,23 @@ its lowest core point.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from lcfusion.core.neighbour_search import (
+    SLACK,
+    ComplexArray,
+    complex_squared,
+    expand_ranges,
+    sorted_reach,
+)
 from lcfusion.core.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["MAX_CHAIN_CHECKS", "scan_order_labels"]
-
-#: Two features as one complex number (x0 + i·x1): one subtraction per pair of points.
-ComplexArray = NDArray[np.complex128]
 
 #: Chain pairs with overlapping eps-boxes checked point against point before giving up.
 MAX_CHAIN_CHECKS = 8
 #: Largest min_samples − 1 for which step 1 is tried (it costs one pass per offset).
 _MAX_OFFSET = 4
-#: Relative float slack of the search windows and box tests (as in :mod:`.fast_dbscan`).
-_SLACK = 1e-15
 _ZERO = np.zeros(1, dtype=np.intp)
-
-
-def _squared(dz: ComplexArray) -> FloatArray:
-    """(Δx0)² + (Δx1)² of complex differences, summed in scikit-learn's order."""
-    real = dz.real
-    imag = dz.imag
-    d2: FloatArray = real * real
-    d2 += imag * imag
-    return d2
 
 
 def scan_order_labels(x: FloatArray, eps: float, min_samples: int) -> IntArray | None:
@@ -70,7 +62,7 @@ def scan_order_labels(x: FloatArray, eps: float, min_samples: int) -> IntArray |
     eps2 = eps * eps
     count = np.zeros(n, dtype=np.intp)
     for k in range(1, m + 1):
-        near = _squared(z[k:] - z[:-k]) <= eps2
+        near = complex_squared(z[k:] - z[:-k]) <= eps2
         count[k:] += near
         count[:-k] += near
     core = count >= m
@@ -84,7 +76,7 @@ def scan_order_labels(x: FloatArray, eps: float, min_samples: int) -> IntArray |
     if members.size == 0:
         return labels
     chained = z.take(members)
-    breaks = (_squared(chained[1:] - chained[:-1]) > eps2).nonzero()[0] + 1
+    breaks = (complex_squared(chained[1:] - chained[:-1]) > eps2).nonzero()[0] + 1
     starts = np.concatenate((_ZERO, breaks))
     stops = np.concatenate((breaks, (members.size,)))
     cluster_of_chain = _join_chains(chained, starts, stops, eps, x)
@@ -116,15 +108,13 @@ def _neighbourhoods(
     r = x[:, 1]
     order = r.argsort()
     ordered = r.take(order)
-    reach = eps + _SLACK * (eps + max(abs(float(ordered[0])), abs(float(ordered[-1]))))
+    reach = sorted_reach(ordered, eps)
     values = r.take(queries)
     lo = ordered.searchsorted(values - reach, "left")
-    length = ordered.searchsorted(values + reach, "right") - lo
-    begin = length.cumsum() - length
-    owner = queries.repeat(length)
-    total = int(begin[-1] + length[-1])
-    candidate = order.take(np.arange(total) + (lo - begin).repeat(length))
-    within = _squared(z.take(candidate) - z.take(owner)) <= eps * eps
+    hi = ordered.searchsorted(values + reach, "right")
+    owner, positions, begin = expand_ranges(lo, hi, queries)
+    candidate = order.take(positions)
+    within = complex_squared(z.take(candidate) - z.take(owner)) <= eps * eps
     return owner, candidate, within, begin
 
 
@@ -143,7 +133,7 @@ def _join_chains(
     low = np.minimum.reduceat(points, starts, axis=0)
     high = np.maximum.reduceat(points, starts, axis=0)
     # Rounding of the box differences stays far inside this margin (8 ulp of the magnitudes).
-    reach = eps + 8.0 * _SLACK * (eps + float(np.maximum.reduce(np.abs(x), axis=None)))
+    reach = eps + 8.0 * SLACK * (eps + float(np.maximum.reduce(np.abs(x), axis=None)))
     gap0 = low[:, 0, None] - high[:, 0]
     gap1 = low[:, 1, None] - high[:, 1]
     close = (gap0 <= reach) & (gap0.transpose() <= reach)
@@ -170,7 +160,7 @@ def _join_chains(
         if root_a == root_b:
             continue
         block = chained[begin[a] : end[a], None] - chained[begin[b] : end[b]]
-        if np.count_nonzero(_squared(block) <= eps2):
+        if np.count_nonzero(complex_squared(block) <= eps2):
             parent[max(root_a, root_b)] = min(root_a, root_b)
     roots = np.array([root(chain) for chain in range(n_chains)], dtype=np.intp)
     # A cluster's number: how many clusters have a lower first chain.
