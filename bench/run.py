@@ -29,6 +29,7 @@ one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz":
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
@@ -36,7 +37,7 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -273,6 +274,32 @@ def bench_real_scans(config: PipelineConfig, stride: int) -> dict[str, Any]:
     }
 
 
+@contextlib.contextmanager
+def forward_timer(classifier: object) -> Iterator[list[float]]:
+    """Milliseconds of every ``forward`` call of ``classifier`` while the block runs.
+
+    Wraps the instance's ``forward`` (a :class:`BatchClassifier`'s network pass) and restores
+    it after; a classifier without one yields a list that stays empty.
+    """
+    laps: list[float] = []
+    network = getattr(classifier, "forward", None)
+    if network is None:
+        yield laps
+        return
+
+    def timed_forward(batch: Any) -> Any:
+        start = time.perf_counter()
+        logits = network(batch)
+        laps.append((time.perf_counter() - start) * 1e3)
+        return logits
+
+    classifier.forward = timed_forward  # type: ignore[attr-defined]
+    try:
+        yield laps
+    finally:
+        del classifier.forward  # type: ignore[attr-defined]
+
+
 def bench_end_to_end(
     frames: int,
     pipeline: DetectionPipeline,
@@ -282,44 +309,14 @@ def bench_end_to_end(
 ) -> dict[str, Any]:
     """Scan + image → labelled detection of the closest object, per stage, interleaved.
 
-    The network's own time is the classifier's ``forward`` (timed by wrapping it for this
-    run): "overhead outside the network" is everything else of a frame, crop resizing and
+    The network's own time is the classifier's ``forward`` (:func:`forward_timer`):
+    "overhead outside the network" is everything else of a frame, crop resizing and
     normalisation included; the overhead outside the pipeline's ``classify`` stage (which
     holds those) is reported beside it. Stops early (after at least 5 frames) once
     ``budget_s`` seconds have passed.
     """
     camera = CAMERAS[size]
     image, scan = frame_image(camera), lms200_scan()
-    classifier = pipeline.classifier
-    forward_ms: list[float] = []
-    network = getattr(classifier, "forward", None)
-    if network is not None:
-
-        def timed_forward(batch: Any) -> Any:
-            start = time.perf_counter()
-            logits = network(batch)
-            forward_ms.append((time.perf_counter() - start) * 1e3)
-            return logits
-
-        classifier.forward = timed_forward  # type: ignore[attr-defined]
-    try:
-        return _end_to_end(frames, pipeline, thesis, camera, image, scan, budget_s, forward_ms)
-    finally:
-        if network is not None:
-            del classifier.forward  # type: ignore[attr-defined]
-
-
-def _end_to_end(
-    frames: int,
-    pipeline: DetectionPipeline,
-    thesis: ThesisResNet18,
-    camera: CameraModel,
-    image: UInt8Image,
-    scan: LaserScan,
-    budget_s: float,
-    forward_ms: list[float],
-) -> dict[str, Any]:
-    """:func:`bench_end_to_end`'s frames; ``forward_ms`` collects the network's times."""
     ours = DetectionPipeline(pipeline.classifier, camera, EXTRINSIC, pipeline.config)
     config = ours.config
     for _ in range(2):  # warm-up (first ONNX / torch calls allocate)
@@ -327,24 +324,24 @@ def _end_to_end(
         baseline_detect(scan, image, camera, EXTRINSIC, thesis, config.clustering, config.proposals)
     base_laps: dict[str, list[float]] = {stage: [] for stage in STAGES}
     our_laps: dict[str, list[float]] = {}
-    forward_ms.clear()
     detections = 0
     deadline = time.perf_counter() + budget_s
-    for index in range(frames):
-        if index >= 5 and time.perf_counter() > deadline:
-            frames = index
-            break
-        result = ours.detect(scan, image)
-        detections += len(result.detections)
-        for stage, ms in result.timing_ms.items():
-            our_laps.setdefault(stage, []).append(ms)
-        base = baseline_detect(
-            scan, image, camera, EXTRINSIC, thesis, config.clustering, config.proposals
-        )
-        for stage, ms in base.timing_ms.items():
-            base_laps[stage].append(ms)
+    with forward_timer(ours.classifier) as forward_ms:
+        for index in range(frames):
+            if index >= 5 and time.perf_counter() > deadline:
+                frames = index
+                break
+            result = ours.detect(scan, image)
+            detections += len(result.detections)
+            for stage, ms in result.timing_ms.items():
+                our_laps.setdefault(stage, []).append(ms)
+            base = baseline_detect(
+                scan, image, camera, EXTRINSIC, thesis, config.clustering, config.proposals
+            )
+            for stage, ms in base.timing_ms.items():
+                base_laps[stage].append(ms)
     outside_classify = [t - c for t, c in zip(our_laps["total"], our_laps["classify"], strict=True)]
-    result: dict[str, Any] = {
+    figures: dict[str, Any] = {
         "frames": frames,
         "detections_per_frame": detections / frames,
         "baseline_ms": {stage: summary(v) for stage, v in base_laps.items()},
@@ -352,11 +349,11 @@ def _end_to_end(
         "lcfusion_overhead_outside_classify_ms": summary(outside_classify),
     }
     if len(forward_ms) == len(our_laps["total"]):  # one forward pass a frame
-        result["lcfusion_ms"]["network (forward pass)"] = summary(forward_ms)
-        result["lcfusion_overhead_outside_network_ms"] = summary(
+        figures["lcfusion_ms"]["network (forward pass)"] = summary(forward_ms)
+        figures["lcfusion_overhead_outside_network_ms"] = summary(
             [t - f for t, f in zip(our_laps["total"], forward_ms, strict=True)]
         )
-    return result
+    return figures
 
 
 #: Opt-in variants of the all-objects run: their settings, as the tables name them.

@@ -62,7 +62,7 @@ class ModelConfig(BaseModel):
         backend: ``"auto"`` (OpenVINO when installed and the device is not CUDA, else ONNX
             Runtime, else torch), ``"torch"``, ``"onnx"`` (ONNX Runtime) or ``"openvino"``.
         precision: ``"auto"`` (f32), ``"f32"`` or ``"bf16"`` (OpenVINO on a CPU with native
-            bf16 only: ≈ 3× faster and changes some labels, measured in
+            bf16 only: ≈ 2.2× faster and changes some labels, measured in
             ``docs/performance.md``, "OpenVINO / bf16").
         threads: inference threads, or ``None`` for the backend's default.
         weights: a state-dict file replacing a built-in model's weights, or ``None``.
