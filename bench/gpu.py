@@ -5,8 +5,8 @@
                                   [--json] [--output FILE]
 
 Times the classifier's forward pass on preprocessed float32 batches of real-looking crops
-(the three proposal boxes of objects across a 640×480 frame made from the desk photo of
-``../shared/data/objects``, else scikit-image's coffee photo; preprocessing is not timed).
+(the three proposal boxes of objects across ``run.py``'s 640×480 frame: the desk photo of
+``../shared/data/objects``, else noise; preprocessing is not timed).
 Models:
 
 * **efficientnet_lite0** — lcfusion's default model, built by ``load_classifier`` with the
@@ -52,12 +52,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 # The scripts of bench/ share small helpers; this folder is on sys.path when run as a script.
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from run import CAMERAS, frame_image
 from timing_stats import summary
 
 from lcfusion.adapters.classifiers import BatchClassifier, load_classifier
@@ -66,8 +66,6 @@ from lcfusion.adapters.classifiers.torch_models import TorchClassifier
 from lcfusion.core.preprocessing import Float32Array, crop_boxes, preprocess_batch
 from lcfusion.core.types import BoxProposal, UInt8Image
 
-REPO = Path(__file__).resolve().parents[1]
-PHOTO = REPO / ".." / "shared" / "data" / "objects" / "n03179701_desk.JPEG"
 NO_CUDA = "no CUDA device: nothing to measure (use --device cpu to exercise the script)"
 CUDA_PROVIDER = "CUDAExecutionProvider"
 
@@ -113,25 +111,9 @@ class Case:
         return runners
 
 
-def frame() -> UInt8Image:
-    """A 640×480 RGB frame: the desk photo stretched to it, else scikit-image's coffee."""
-    import cv2
-
-    bgr = cv2.imread(str(PHOTO)) if PHOTO.is_file() else None
-    if bgr is not None:
-        rgb: UInt8Image = np.ascontiguousarray(cv2.resize(bgr, (640, 480))[:, :, ::-1])
-        return rgb
-    from skimage import data
-
-    coffee: Callable[[], UInt8Image] = data.coffee  # untyped in scikit-image
-    image = np.full((480, 640, 3), 90, dtype=np.uint8)
-    image[40:440, 20:620] = coffee()
-    return image
-
-
 def crops(count: int) -> list[UInt8Image]:
     """``count`` crops: three boxes of increasing height per object, objects across the frame."""
-    image = frame()
+    image = frame_image(CAMERAS["640x480"])
     boxes: list[BoxProposal] = []
     for column in range(8):
         x0 = 20 + 70 * column
