@@ -151,6 +151,7 @@ def speed_of(backend: str, precision: str, threads: int, repeats: int) -> dict[s
         batch = preprocess_batch(crops[:size], classifier.spec.preprocessing)
         for _ in range(3):  # OpenVINO compiles a model for a batch size seen 3 times
             classifier.forward(batch)
+        getattr(classifier, "wait_for_compilation", lambda: None)()
 
         def forward(batch: NDArray[np.float32] = batch) -> object:
             return classifier.forward(batch)

@@ -80,6 +80,7 @@ def test_every_batch_size_runs_and_only_recurring_sizes_get_their_own_model(
         labels = [p.top1[0] for p in classifier.classify(crops)]
         assert labels == [names[i % 3] for i in range(size)]
     assert classifier.forward_calls == len(sizes)
+    classifier.wait_for_compilation()
     # Only batch size 1 came HOT_AFTER (3) times; the others ran on the dynamic-batch model.
     assert HOT_AFTER == 3
     assert classifier.compiled_batch_sizes == (1,)
@@ -89,9 +90,14 @@ def test_a_static_model_gives_the_dynamic_models_logits(colour_model: Path) -> N
     classifier = OpenVinoClassifier(colour_model, precision="f32")
     batch = np.random.default_rng(0).uniform(-1.0, 1.0, (5, 3, 8, 8)).astype(np.float32)
     on_dynamic = [classifier.forward(batch) for _ in range(HOT_AFTER - 1)]
+    classifier.wait_for_compilation()
     assert classifier.compiled_batch_sizes == ()
-    on_static = classifier.forward(batch)
+    # The HOT_AFTER-th call still runs on the dynamic model and starts the compilation.
+    on_dynamic.append(classifier.forward(batch))
+    classifier.wait_for_compilation()
     assert classifier.compiled_batch_sizes == (5,)
+    on_static = classifier.forward(batch)
+    np.testing.assert_allclose(on_dynamic[-1], on_dynamic[0], rtol=0, atol=0)
     np.testing.assert_allclose(on_static, on_dynamic[0], rtol=1e-5, atol=1e-6)
 
 
@@ -105,6 +111,7 @@ def test_at_most_shape_cache_static_models_are_kept_the_most_frequent_sizes(
         batch = rng.uniform(-1.0, 1.0, (size, 3, 8, 8)).astype(np.float32)
         for _ in range(times):
             assert classifier.forward(batch).shape == (size, classifier.spec.n_classes)
+        classifier.wait_for_compilation()
 
     for size in range(1, SHAPE_CACHE + 1):
         run(size, HOT_AFTER + size)  # size 1 is the least frequent of these

@@ -6,8 +6,9 @@ the file's metadata under ``rt_info["framework"]``).
 
 Batch sizes: one compiled model with a dynamic batch axis runs any batch. A batch size that
 recurs (seen :data:`HOT_AFTER` times) also gets a model compiled for exactly that size, which
-is faster (14 crops: ≈ 56 ms against ≈ 65 ms on this project's 2-core machine) and takes
-≈ 0.13 s to compile, once. At most :data:`SHAPE_CACHE` of them are kept, those of the most
+is faster (14 crops: ≈ 56 ms against ≈ 65 ms on this project's 2-core machine); it takes
+≈ 0.13 s to compile, once, on a background thread, while the batches keep running on the
+dynamic model. At most :data:`SHAPE_CACHE` of them are kept, those of the most
 frequent sizes (counts halve every :data:`COUNT_HALF_LIFE` calls, so the set follows the
 scene). A size seen once or twice, as when the number of objects changes from frame to frame,
 never waits for a compilation; memory stays bounded (each static model holds its own weights
@@ -30,6 +31,8 @@ openvino is imported only in this module.
 
 from __future__ import annotations
 
+import logging
+import threading
 from collections import Counter
 from pathlib import Path
 
@@ -63,6 +66,8 @@ SHAPE_CACHE = 6
 HOT_AFTER = 3
 #: Calls after which every batch size's count is halved.
 COUNT_HALF_LIFE = 256
+
+_log = logging.getLogger(__name__)
 
 #: What ``precision="auto"`` runs: f32 (bf16 changes too many answers; module docstring).
 AUTO_PRECISION = "f32"
@@ -154,6 +159,9 @@ class OpenVinoClassifier(OnnxFileClassifier):
         self._static: dict[int, ov.InferRequest] = {}
         self._counts: Counter[int] = Counter()
         self._calls = 0
+        self._lock = threading.Lock()
+        self._compiler: threading.Thread | None = None
+        self._failed: set[int] = set()
         compiled_for = dynamic.get_property("INFERENCE_PRECISION_HINT")
         self._precision = str(compiled_for.get_type_name())
         super().__init__(spec, path, threads)
@@ -170,24 +178,63 @@ class OpenVinoClassifier(OnnxFileClassifier):
             ) from err
 
     def _request(self, batch_size: int) -> ov.InferRequest:
-        """The infer request for a batch: a static model for a frequent size, else dynamic."""
+        """The infer request for a batch: a static model for a frequent size, else dynamic.
+
+        A size that has become frequent is compiled on a background thread (one at a time;
+        OpenVINO releases the GIL while it compiles): until that model is ready the batch
+        runs on the dynamic model, so no call waits for a compilation.
+        """
         self._calls += 1
         if self._calls % COUNT_HALF_LIFE == 0:
             self._counts = Counter({n: c // 2 for n, c in self._counts.items() if c > 1})
         self._counts[batch_size] += 1
-        request = self._static.get(batch_size)
-        if request is not None or self._counts[batch_size] < HOT_AFTER:
-            return request if request is not None else self._dynamic
-        if len(self._static) >= SHAPE_CACHE:
-            coldest = min(self._static, key=lambda n: self._counts[n])
-            if self._counts[coldest] >= self._counts[batch_size]:
-                return self._dynamic
-            del self._static[coldest]
-        compiled = self._compile(
-            ov.PartialShape([batch_size, 3, *self._side]), f"a batch of {batch_size}"
-        )
-        self._static[batch_size] = request = compiled.create_infer_request()
-        return request
+        with self._lock:
+            request = self._static.get(batch_size)
+            if request is not None:
+                return request
+            if (
+                self._counts[batch_size] >= HOT_AFTER
+                and batch_size not in self._failed
+                and not (self._compiler is not None and self._compiler.is_alive())
+                and self._earns_a_place(batch_size)
+            ):
+                self._compiler = threading.Thread(
+                    target=self._compile_static,
+                    args=(batch_size,),
+                    name=f"openvino-compile-{batch_size}",
+                    daemon=True,
+                )
+                self._compiler.start()
+        return self._dynamic
+
+    def _earns_a_place(self, batch_size: int) -> bool:
+        """Room for one more static model, or ``batch_size`` more frequent than the rarest."""
+        if len(self._static) < SHAPE_CACHE:
+            return True
+        return min(self._counts[n] for n in self._static) < self._counts[batch_size]
+
+    def _compile_static(self, batch_size: int) -> None:
+        """(Background thread.) Compile a model for ``batch_size`` and make room for it."""
+        try:
+            compiled = self._compile(
+                ov.PartialShape([batch_size, 3, *self._side]), f"a batch of {batch_size}"
+            )
+            request = compiled.create_infer_request()
+        except ClassifierError as err:
+            _log.warning("%s; batches of %d stay on the dynamic model", err, batch_size)
+            with self._lock:
+                self._failed.add(batch_size)
+            return
+        with self._lock:
+            if len(self._static) >= SHAPE_CACHE:
+                del self._static[min(self._static, key=lambda n: self._counts[n])]
+            self._static[batch_size] = request
+
+    def wait_for_compilation(self) -> None:
+        """Block until the background compilation in progress, if any, has finished."""
+        compiler = self._compiler
+        if compiler is not None:
+            compiler.join()
 
     @property
     def backend(self) -> str:
@@ -202,7 +249,8 @@ class OpenVinoClassifier(OnnxFileClassifier):
     @property
     def compiled_batch_sizes(self) -> tuple[int, ...]:
         """Batch sizes that have a model compiled for exactly them, ascending."""
-        return tuple(sorted(self._static))
+        with self._lock:
+            return tuple(sorted(self._static))
 
     @property
     def precision(self) -> str:
