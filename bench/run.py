@@ -11,9 +11,10 @@ bags, localisation only: they have no images).
   per-cluster summary with ``cv2.projectPoints``, the closest cluster, three crops stretched
   to 256×256, torchvision ResNet18 (random weights) in torch eager, one crop per forward pass,
   cumulative voting.
-* **lcfusion** — the library's defaults: ``build_pipeline(camera, extrinsic)`` (fast exact
-  DBSCAN, vectorised cluster summaries, EfficientNet-Lite0 through OpenVINO f32, else ONNX
-  Runtime, one batched forward pass per frame).
+* **lcfusion** — the library's defaults: ``build_pipeline(camera, extrinsic)`` (the
+  compiled localiser when numba is installed, else the numpy one: exact DBSCAN and cluster
+  summaries either way; EfficientNet-Lite0 through OpenVINO f32, else ONNX Runtime, one
+  batched forward pass per frame).
 
 "All objects" is the default pipeline with ``selection="all"``; beside it, interleaved, run
 the same with classification reuse on (static scene), with ``model.input_size: 160`` and,
@@ -55,15 +56,16 @@ from timing_stats import summary
 from lcfusion.adapters.classifiers import describe_classifier, imagenet_labels
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
+from lcfusion.app.localisation import localise, localiser_for
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig, ReuseConfig
 from lcfusion.core.clustering import (
     ClusteringConfig,
     cluster_features,
     cluster_labels,
-    localise,
     select_clusters,
     summarise_clusters,
 )
+from lcfusion.core.clustering import localise as numpy_localise
 from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
 from lcfusion.core.types import (
@@ -178,6 +180,15 @@ def lcfusion_localisation(
     return [b for c in selected for b in propose_boxes(c, camera, EXTRINSIC, config.proposals)]
 
 
+def numpy_localisation(
+    scan: LaserScan, camera: CameraModel, config: PipelineConfig
+) -> list[BoxProposal]:
+    """:func:`lcfusion_localisation` with the numpy engine (when the default is compiled)."""
+    clusters = numpy_localise(scan, EXTRINSIC, camera, config.clustering, z_m=config.scan_z_m)
+    selected = select_clusters(clusters, config.selection)
+    return [b for c in selected for b in propose_boxes(c, camera, EXTRINSIC, config.proposals)]
+
+
 def baseline_localisation(
     scan: LaserScan, camera: CameraModel, clustering: ClusteringConfig, proposals: ProposalConfig
 ) -> list[BoxProposal]:
@@ -206,13 +217,27 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
     labels = cluster_labels(features, clustering)
     clusters = localise(scan, EXTRINSIC, camera, clustering)
     closest = select_clusters(clusters, "closest")
+    engine = localiser_for(clustering.engine)
     stages: dict[str, Callable[[], object]] = {
         "baseline: localisation": lambda: baseline_localisation(
             scan, camera, clustering, proposals
         ),
         "lcfusion: localisation": lambda: lcfusion_localisation(scan, camera, config),
+    }
+    if engine is not numpy_localise:
+        from lcfusion.adapters.numba_localise import compiled_labels
+
+        stages["lcfusion: localisation, numpy engine"] = lambda: numpy_localisation(
+            scan, camera, config
+        )
+        stages["lcfusion: DBSCAN (compiled)"] = lambda: compiled_labels(
+            features, clustering.eps_m, clustering.min_samples
+        )
+    stages |= {
         "baseline: DBSCAN (scikit-learn)": lambda: cluster_labels(features, reference),
-        f"lcfusion: DBSCAN ({clustering.backend})": lambda: cluster_labels(features, clustering),
+        f"lcfusion: DBSCAN ({clustering.backend}, numpy)": lambda: cluster_labels(
+            features, clustering
+        ),
         "lcfusion: DBSCAN (breakpoint, not DBSCAN)": lambda: cluster_labels(
             features, ClusteringConfig(**{**clustering.model_dump(), "backend": "breakpoint"})
         ),
@@ -236,6 +261,7 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
                 continue  # the slow stages need fewer samples
             samples[name].append(timed(function))
     return {
+        "engine": f"{engine.__module__}.{engine.__name__}",
         "valid_points": len(points),
         "clusters": len(clusters),
         "clusters_in_view": len(select_clusters(clusters, "all")),
@@ -444,6 +470,11 @@ def cpu_bf16() -> bool:
     return cpu_has_native_bf16()
 
 
+def default_dbscan_row(stages: dict[str, Any]) -> str:
+    """The stage row of the DBSCAN the default localiser runs (the first lcfusion one)."""
+    return next(k for k in stages if k.startswith("lcfusion: DBSCAN (") and "breakpoint" not in k)
+
+
 def _row(name: str, stats: dict[str, float]) -> str:
     return f"  {name:<48s} {stats['median']:10.3f} {stats['p90']:10.3f} {stats['p99']:10.3f}"
 
@@ -459,6 +490,7 @@ def print_table(results: dict[str, Any]) -> None:
     print(
         f"LMS200 scan: {local['valid_points']} valid points, {local['clusters']} clusters, "
         f"{local['clusters_in_view']} in view; identical clusters: {local['clusters_identical']}"
+        f"; engine {local['engine']}"
     )
     for name, stats in local["stages_ms"].items():
         print(_row(name, stats))
@@ -529,7 +561,7 @@ def markdown_table(results: dict[str, Any]) -> str:
         "ms",
         higher_is_better=False,
     )
-    dbscan = next(k for k in local if k.startswith("lcfusion: DBSCAN (") and "breakpoint" not in k)
+    dbscan = default_dbscan_row(local)
     add(
         "DBSCAN only, same features (median)",
         local["baseline: DBSCAN (scikit-learn)"]["median"],
@@ -664,7 +696,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "localisation_speedup": headline["localisation_ms"]["baseline"]
         / headline["localisation_ms"]["lcfusion"],
         "dbscan_speedup": local["baseline: DBSCAN (scikit-learn)"]["median"]
-        / local[f"lcfusion: DBSCAN ({config.clustering.backend})"]["median"],
+        / local[default_dbscan_row(local)]["median"],
         "end_to_end_speedup": headline["end_to_end_hz"]["lcfusion"]
         / headline["end_to_end_hz"]["baseline"],
         "overhead_outside_classify_frac": e2e["lcfusion_overhead_outside_classify_ms"]["median"]

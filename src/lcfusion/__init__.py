@@ -23,8 +23,9 @@ from lcfusion.adapters.formats.image import load_image_rgb
 from lcfusion.adapters.formats.scan_file import load_scan
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
+from lcfusion.app.localisation import localise
 from lcfusion.app.pipeline import DetectionPipeline, FrameResult, PipelineConfig
-from lcfusion.core.clustering import ClusteringConfig, localise, select_clusters
+from lcfusion.core.clustering import ClusteringConfig, select_clusters
 from lcfusion.core.geometry import project_points, scan_to_points
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
 from lcfusion.core.types import (

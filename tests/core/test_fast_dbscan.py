@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from sklearn.cluster import DBSCAN
 from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
+from tests.real_scans import real_scans
 
 from lcfusion.core.clustering import (
     ClusteringConfig,
@@ -276,24 +276,6 @@ def test_breakpoint_rejects_invalid_parameters() -> None:
 # --- every real scan of the shared data ---------------------------------------------------
 
 
-@cache
-def _real_scans(data: Path) -> tuple[tuple[str, LaserScan], ...]:
-    from lcfusion.adapters.formats.carmen import read_carmen_flaser
-    from lcfusion.adapters.rosbag import BagReader, scan_from_msg
-
-    scans: list[tuple[str, LaserScan]] = []
-    for log in sorted((data / "carmen").glob("*.log.gz")):
-        scans += [(log.name, record.scan) for record in read_carmen_flaser(log)]
-    # demo.bag is the upstream file with a broken index; demo_indexfixed.bag holds its scans.
-    for bag in sorted((data / "bags").rglob("*.bag")):
-        if bag.name == "demo.bag":
-            continue
-        with BagReader(bag) as reader:
-            topics = [t.name for t in reader.topics() if t.msgtype == "sensor_msgs/msg/LaserScan"]
-            scans += [(bag.name, scan_from_msg(m.decode())) for m in reader.messages(topics)]
-    return tuple(scans)
-
-
 def _features(scan: LaserScan, features: str) -> np.ndarray:
     extrinsic = Extrinsic.thesis()
     points = scan_to_points(scan)
@@ -304,7 +286,7 @@ def _features(scan: LaserScan, features: str) -> np.ndarray:
 
 @pytest.mark.slow
 def test_every_real_scan_clusters_exactly_as_sklearn(shared_data: Path) -> None:
-    scans = _real_scans(shared_data)
+    scans = real_scans(shared_data)
     assert len(scans) > 5000  # 1756 CARMEN scans and 3679 bag scans
     fast, reference = ClusteringConfig(backend="fast"), ClusteringConfig(backend="sklearn")
     for index, (source, scan) in enumerate(scans):
@@ -321,7 +303,7 @@ def test_every_real_scan_clusters_exactly_as_sklearn(shared_data: Path) -> None:
 def test_sampled_real_scans_in_xy_features_cluster_exactly_as_sklearn(
     shared_data: Path, eps: float, min_samples: int
 ) -> None:
-    scans = _real_scans(shared_data)[::25]
+    scans = real_scans(shared_data)[::25]
     for index, (source, scan) in enumerate(scans):
         features = _features(scan, "xy")
         np.testing.assert_array_equal(

@@ -63,3 +63,17 @@ def test_localise_rejects_impossible_parameters(
     assert "--camera and --extrinsic go together" in capsys.readouterr().err
     assert main(["localise", "--scan", str(tmp_path / "missing.json")]) == 2
     assert "missing.json" in capsys.readouterr().err
+
+
+def test_localise_prints_the_same_clusters_with_either_engine(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("numba", reason="the numba engine needs the [numba] extra")
+    scan, camera, extrinsic = _scene_files(tmp_path)
+    argv = ["localise", "--scan", str(scan), "--camera", str(camera), "--extrinsic", str(extrinsic)]
+    outputs = []
+    for engine in ("numpy", "numba"):
+        assert main([*argv, "--all", "--json", "--engine", engine]) == 0
+        outputs.append(json.loads(capsys.readouterr().out))
+    assert outputs[0] == outputs[1]
+    assert len(outputs[0]["clusters"]) == 2

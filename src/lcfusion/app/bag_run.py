@@ -48,9 +48,10 @@ from lcfusion.adapters.rosbag import (
 from lcfusion.adapters.rosbag.reader import COMPRESSED_IMAGE_TYPE
 from lcfusion.app.bootstrap import build_classifier, build_pipeline
 from lcfusion.app.config import DetectorConfig
+from lcfusion.app.localisation import localiser_for
 from lcfusion.app.pipeline import FrameResult
 from lcfusion.app.serialize import frame_record
-from lcfusion.core.clustering import ClusteringConfig, localise
+from lcfusion.core.clustering import ClusteringConfig
 from lcfusion.core.ports import Classifier
 from lcfusion.core.sync import Pair, StreamSynchronizer, SyncConfig
 from lcfusion.core.tf_tree import TfTree
@@ -108,11 +109,12 @@ class LocalisationDetector:
         self.config = config if config is not None else ClusteringConfig()
         self.extrinsic = extrinsic
         self.camera = camera
+        self._localise = localiser_for(self.config.engine)
 
     def __call__(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:  # noqa: ARG002
         """Cluster the scan (the image is not used)."""
         start = time.perf_counter()
-        clusters = localise(scan, self.extrinsic, self.camera, self.config)
+        clusters = self._localise(scan, self.extrinsic, self.camera, self.config)
         elapsed_ms = (time.perf_counter() - start) * 1e3
         return FrameResult(scan.stamp_s, clusters, [], [], {"localise": elapsed_ms})
 

@@ -33,8 +33,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from lcfusion.app.localisation import localiser_for
 from lcfusion.app.serialize import frame_record
-from lcfusion.core.clustering import ClusteringConfig, SelectionMode, localise, select_clusters
+from lcfusion.core.clustering import ClusteringConfig, SelectionMode, select_clusters
 from lcfusion.core.ports import Classifier
 from lcfusion.core.preprocessing import crop_boxes
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
@@ -203,6 +204,7 @@ class DetectionPipeline:
 
     Raises:
         ConfigError: an interest label the classifier does not know (when it reports labels).
+        ClusteringError: ``config.clustering.engine`` names an engine that is not installed.
     """
 
     def __init__(
@@ -216,6 +218,7 @@ class DetectionPipeline:
         self._camera = camera
         self._extrinsic = extrinsic
         self._config = config if config is not None else PipelineConfig()
+        self._localise = localiser_for(self._config.clustering.engine)
         self._previous: list[_Classified] = []
         known = set(classifier.labels)
         unknown = [label for label in self._config.interest_labels if label not in known]
@@ -279,7 +282,7 @@ class DetectionPipeline:
             self.check_image(image)
         config = self._config
         watch = _Stopwatch()
-        clusters = localise(
+        clusters = self._localise(
             scan, self._extrinsic, self._camera, config.clustering, z_m=config.scan_z_m
         )
         watch.lap("localise")

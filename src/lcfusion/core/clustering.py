@@ -28,9 +28,10 @@ relabelled 0, 1, … in that order.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from enum import Enum
 from functools import lru_cache
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -56,12 +57,18 @@ from lcfusion.core.types import (
 from lcfusion.errors import ClusteringError
 
 __all__ = [
+    "DEFAULT_CLUSTERING",
+    "ClusterTable",
     "ClusteringConfig",
+    "ScanFeatures",
     "SelectionMode",
     "cluster_features",
     "cluster_labels",
+    "clusters_from_table",
     "dbscan_labels",
     "localise",
+    "scan_bearing_order",
+    "scan_features",
     "select_clusters",
     "summarise_clusters",
 ]
@@ -77,6 +84,10 @@ class ClusteringConfig(BaseModel):
         algorithm: scikit-learn's nearest-neighbour algorithm (``"sklearn"`` backend only).
         backend: ``"fast"`` (exact numpy DBSCAN), ``"sklearn"`` (the reference) or
             ``"breakpoint"`` (scan-order segmentation, not DBSCAN); see the module docstring.
+        engine: what runs localisation in the app layer (``lcfusion.app.localisation``):
+            ``"numba"`` the compiled localiser (same clusters, about 4× faster; needs the
+            ``[numba]`` extra), ``"numpy"`` :func:`localise` here, ``"auto"`` the compiled
+            one when numba is installed. :func:`localise` itself is always numpy.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -86,6 +97,7 @@ class ClusteringConfig(BaseModel):
     features: Literal["thesis", "xy"] = "thesis"
     algorithm: Literal["auto", "ball_tree", "kd_tree", "brute"] = "auto"
     backend: Literal["fast", "sklearn", "breakpoint"] = "fast"
+    engine: Literal["auto", "numpy", "numba"] = "auto"
 
 
 class SelectionMode(str, Enum):
@@ -203,9 +215,16 @@ def _bearing_order(bearings_rad: FloatArray) -> int:
     return 0
 
 
+def scan_bearing_order(scan: LaserScan) -> int:
+    """+1 when a scan's bearings increase, −1 when they decrease (beam order), else 0.
+
+    It holds for every subset of the scan's beams, so for every cluster's points too.
+    """
+    return _geometry_bearing_order(scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams)
+
+
 @lru_cache(maxsize=32)
-def _scan_bearing_order(angle_min_rad: float, angle_increment_rad: float, n_beams: int) -> int:
-    """:func:`_bearing_order` of a whole scan geometry: it holds for every subset of beams."""
+def _geometry_bearing_order(angle_min_rad: float, angle_increment_rad: float, n_beams: int) -> int:
     return _bearing_order(beam_table(angle_min_rad, angle_increment_rad, n_beams)[0])
 
 
@@ -359,15 +378,68 @@ def _summarise(
     chord = xyz.take(last, axis=0)[:, :2] - xyz.take(first, axis=0)[:, :2]
     widths = np.sqrt(chord[:, 0] * chord[:, 0] + chord[:, 1] * chord[:, 1])
     spans, rows, depths = _pixel_summaries(camera_xyz, starts, segment, camera, convention)
-    first_bearings = bearings.take(first)
-    nearest_list, first_list = nearest.tolist(), first_bearings.tolist()
-    last_list, width_list = bearings.take(last).tolist(), widths.tolist()
-    start_list, end_list = starts.tolist(), ends.tolist()
-    centroid_rows = list(centroids)
+    return clusters_from_table(
+        ClusterTable(
+            points_laser_m=xyz,
+            points_camera_m=camera_xyz,
+            beam_index=beams,
+            starts=starts.tolist(),
+            ends=ends.tolist(),
+            centroids_laser_m=centroids,
+            nearest_m=nearest.tolist(),
+            bearing_min_rad=bearings.take(first).tolist(),
+            bearing_max_rad=bearings.take(last).tolist(),
+            width_m=widths.tolist(),
+            pixel_span_u=spans,
+            pixel_v=rows,
+            depth_m=depths,
+        )
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class ClusterTable:
+    """Every cluster of one scan as the columns a :class:`Cluster` is made of, label order.
+
+    What a localiser computes before :func:`clusters_from_table` orders the clusters and
+    builds them (the numpy one here, the compiled one of ``lcfusion.adapters``).
+
+    Attributes:
+        points_laser_m: (M, 3) the clusters' points grouped by cluster (cluster ``c`` in rows
+            ``starts[c]:ends[c]``, its points in point order), laser frame, metres; read-only.
+        points_camera_m: (M, 3) the same points in the camera frame, metres; read-only.
+        beam_index: (M,) their beam indices; read-only.
+        starts, ends: each cluster's rows.
+        centroids_laser_m: (K, 3) mean point per cluster, laser frame, metres; read-only.
+        nearest_m, bearing_min_rad, bearing_max_rad, width_m, pixel_span_u, pixel_v,
+            depth_m: per cluster, the :class:`Cluster` fields of those names.
+    """
+
+    points_laser_m: FloatArray
+    points_camera_m: FloatArray
+    beam_index: IntArray
+    starts: list[int]
+    ends: list[int]
+    centroids_laser_m: FloatArray
+    nearest_m: list[float]
+    bearing_min_rad: list[float]
+    bearing_max_rad: list[float]
+    width_m: list[float]
+    pixel_span_u: list[tuple[float, float] | None]
+    pixel_v: list[float | None]
+    depth_m: list[float | None]
+
+
+def clusters_from_table(table: ClusterTable) -> list[Cluster]:
+    """The table's clusters, nearest first (ties by the first bearing, then by label),
+    relabelled 0, 1, … in that order; each cluster's arrays are views of the table's."""
+    nearest, first = table.nearest_m, table.bearing_min_rad
+    order = sorted(range(len(nearest)), key=lambda c: (nearest[c], first[c]))
+    xyz, camera_xyz, beams = table.points_laser_m, table.points_camera_m, table.beam_index
+    centroid_rows = list(table.centroids_laser_m)
     clusters: list[Cluster] = []
-    # Nearest first; ties by the first bearing, then by label (a stable sort, as before).
-    for label, index in enumerate(np.lexsort((first_bearings, nearest)).tolist()):
-        s, e = start_list[index], end_list[index]
+    for label, index in enumerate(order):
+        s, e = table.starts[index], table.ends[index]
         clusters.append(
             _new_cluster(
                 label=label,
@@ -375,21 +447,69 @@ def _summarise(
                 points_camera_m=camera_xyz[s:e],
                 beam_index=beams[s:e],
                 centroid_laser_m=centroid_rows[index],
-                nearest_m=nearest_list[index],
-                bearing_min_rad=first_list[index],
-                bearing_max_rad=last_list[index],
-                width_m=width_list[index],
-                pixel_span_u=spans[index],
-                pixel_v=rows[index],
-                depth_m=depths[index],
+                nearest_m=nearest[index],
+                bearing_min_rad=first[index],
+                bearing_max_rad=table.bearing_max_rad[index],
+                width_m=table.width_m[index],
+                pixel_span_u=table.pixel_span_u[index],
+                pixel_v=table.pixel_v[index],
+                depth_m=table.depth_m[index],
             )
         )
     return clusters
 
 
+class ScanFeatures(NamedTuple):
+    """A scan's valid returns ready for clustering (what every localiser starts from).
+
+    Attributes:
+        xyz_m: (N, 3) points, laser frame, metres.
+        beam_index: (N,) their beams.
+        ranges_m: (N,) measured ranges, metres.
+        bearings_rad: (N,) beam bearings, radians (laser frame).
+        points_camera_m: (N, 3) the points in the extrinsic's camera frame, metres.
+        features: (N, 2) DBSCAN features (see the module docstring), C-contiguous.
+        convention: the extrinsic's projection convention.
+        bearing_order: +1 / −1 when the bearings increase / decrease along the points, else 0.
+    """
+
+    xyz_m: FloatArray
+    beam_index: IntArray
+    ranges_m: FloatArray
+    bearings_rad: FloatArray
+    points_camera_m: FloatArray
+    features: FloatArray
+    convention: ProjectionConvention
+    bearing_order: int
+
+
 #: Defaults of :func:`localise`, built once (pydantic and Transform3D validate on creation).
-_DEFAULT_CONFIG = ClusteringConfig()
+DEFAULT_CLUSTERING = ClusteringConfig()
 _LASER_AS_CAMERA = Extrinsic.thesis((0.0, 0.0, 0.0))
+
+
+def scan_features(
+    scan: LaserScan,
+    extrinsic: Extrinsic | None = None,
+    config: ClusteringConfig | None = None,
+    z_m: float = 0.0,
+) -> ScanFeatures:
+    """Points, camera-frame points and DBSCAN features of a scan's valid returns.
+
+    Without an extrinsic the camera frame is taken to be the laser frame under the thesis
+    convention (lateral coordinate = laser Y).
+
+    Raises:
+        ClusteringError: for an unknown feature set.
+    """
+    config = config if config is not None else DEFAULT_CLUSTERING
+    extrinsic = extrinsic if extrinsic is not None else _LASER_AS_CAMERA
+    xyz, beams, ranges, bearings = scan_arrays(scan, z_m)
+    points_camera = extrinsic.laser_to_camera.apply(xyz)
+    convention = ProjectionConvention(extrinsic.convention)
+    features = _features(xyz, ranges, points_camera, config.features, convention)
+    order = scan_bearing_order(scan)
+    return ScanFeatures(xyz, beams, ranges, bearings, points_camera, features, convention, order)
 
 
 def localise(
@@ -399,22 +519,26 @@ def localise(
     config: ClusteringConfig | None = None,
     z_m: float = 0.0,
 ) -> list[Cluster]:
-    """Scan → points → camera frame → DBSCAN → clusters (nearest first).
+    """Scan → points → camera frame → DBSCAN → clusters (nearest first), in numpy.
 
     Without an extrinsic the camera frame is taken to be the laser frame under the thesis
     convention (lateral coordinate = laser Y), which is what a localisation-only run needs.
-    Without a camera the clusters carry no pixel span.
+    Without a camera the clusters carry no pixel span. ``config.engine`` is not read here:
+    this *is* the numpy engine (``lcfusion.app.localisation`` chooses between engines).
     """
-    config = config if config is not None else _DEFAULT_CONFIG
-    extrinsic = extrinsic if extrinsic is not None else _LASER_AS_CAMERA
-    xyz, beams, ranges, bearings = scan_arrays(scan, z_m)
-    points_camera = extrinsic.laser_to_camera.apply(xyz)
-    convention = ProjectionConvention(extrinsic.convention)
-    features = _features(xyz, ranges, points_camera, config.features, convention)
-    labels = cluster_labels(features, config)
-    order = _scan_bearing_order(scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams)
+    config = config if config is not None else DEFAULT_CLUSTERING
+    inputs = scan_features(scan, extrinsic, config, z_m)
+    labels = cluster_labels(inputs.features, config)
     return _summarise(
-        xyz, beams, ranges, bearings, points_camera, labels, camera, convention, order
+        inputs.xyz_m,
+        inputs.beam_index,
+        inputs.ranges_m,
+        inputs.bearings_rad,
+        inputs.points_camera_m,
+        labels,
+        camera,
+        inputs.convention,
+        inputs.bearing_order,
     )
 
 

@@ -49,10 +49,15 @@ from lcfusion.core.scan_order_dbscan import scan_order_labels
 from lcfusion.core.types import BoolArray, FloatArray, IntArray
 from lcfusion.errors import ClusteringError
 
-__all__ = ["breakpoint_labels", "fast_dbscan_labels", "neighbour_pairs"]
+__all__ = ["breakpoint_labels", "checked_features", "fast_dbscan_labels", "neighbour_pairs"]
 
 
-def _check(features: FloatArray, eps: float) -> FloatArray:
+def checked_features(features: FloatArray, eps: float) -> FloatArray:
+    """Features as C-contiguous float64 (N, D) after checking them and ``eps``.
+
+    Raises:
+        ClusteringError: for eps ≤ 0 or non-finite, D = 0 or not 2-D, non-finite features.
+    """
     if not eps > 0.0 or not np.isfinite(eps):
         raise ClusteringError(f"eps must be positive and finite, got {eps}")
     x = np.asarray(features, dtype=np.float64)
@@ -150,7 +155,7 @@ def neighbour_pairs(
     Raises:
         ClusteringError: for eps ≤ 0, a shape other than (N, D) or non-finite features.
     """
-    return _pairs(_check(features, eps), eps, method)
+    return _pairs(checked_features(features, eps), eps, method)
 
 
 #: "auto" sweeps along axis 1 (a scan's range, for the thesis features) when that proposes
@@ -225,7 +230,7 @@ def fast_dbscan_labels(features: FloatArray, eps: float, min_samples: int) -> In
     """
     if min_samples < 1:
         raise ClusteringError(f"min_samples must be at least 1, got {min_samples}")
-    x = _check(features, eps)
+    x = checked_features(features, eps)
     shortcut = scan_order_labels(x, eps, min_samples)
     if shortcut is not None:
         return shortcut
@@ -269,7 +274,7 @@ def breakpoint_labels(features: FloatArray, max_gap: float, min_points: int) -> 
     """
     if min_points < 1:
         raise ClusteringError(f"min_points must be at least 1, got {min_points}")
-    x = _check(features, max_gap)
+    x = checked_features(features, max_gap)
     n = x.shape[0]
     if n == 0:
         return np.zeros(0, dtype=np.int64)

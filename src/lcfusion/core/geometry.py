@@ -42,6 +42,7 @@ __all__ = [
     "Projection",
     "beam_table",
     "distortion_valid_radius",
+    "is_undistorted_pinhole",
     "laser_to_camera",
     "optical_from_thesis",
     "project_points",
@@ -268,7 +269,7 @@ def _inside_image(uv: FloatArray, front: BoolArray, camera: CameraModel) -> Bool
     return inside
 
 
-def _is_undistorted_pinhole(camera: CameraModel) -> bool:
+def is_undistorted_pinhole(camera: CameraModel) -> bool:
     """True for a pinhole camera whose distortion coefficients are all zero."""
     _, k = _pinhole_constants(camera)
     return (
@@ -311,7 +312,7 @@ def project_undistorted(
     ``in_front``. The hot path of :func:`lcfusion.core.clustering.localise`: no
     :class:`Projection` and no (N, 3) optical copy.
     """
-    if not _is_undistorted_pinhole(camera):
+    if not is_undistorted_pinhole(camera):
         return None  # distorted, fisheye, or thin-prism/tilt sized: left to project_points
     pts = points_camera_m
     fx, fy, cx, cy = _pinhole_constants(camera)[0]
@@ -342,7 +343,7 @@ def undistorted_rows(
     The rows of :func:`project_undistorted` (bit-for-bit, meaningless where not in front)
     without computing the columns: what a floor line needs.
     """
-    if not _is_undistorted_pinhole(camera):
+    if not is_undistorted_pinhole(camera):
         return None
     _, fy, _, cy = _pinhole_constants(camera)[0]
     _, front, inverse_z = _depth_and_inverse(points_camera_m, convention)

@@ -8,11 +8,23 @@ adapter and a fake, or two real adapters).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from lcfusion.core.types import Prediction, SensorFrame, Twist, UInt8Image
+from lcfusion.core.types import (
+    CameraModel,
+    Cluster,
+    Extrinsic,
+    LaserScan,
+    Prediction,
+    SensorFrame,
+    Twist,
+    UInt8Image,
+)
 
-__all__ = ["Classifier", "Clock", "DetectionSink", "RobotBase", "SensorSource"]
+if TYPE_CHECKING:
+    from lcfusion.core.clustering import ClusteringConfig
+
+__all__ = ["Classifier", "Clock", "DetectionSink", "Localiser", "RobotBase", "SensorSource"]
 
 
 @runtime_checkable
@@ -37,6 +49,25 @@ class Classifier(Protocol):
 
     def classify(self, crops: Sequence[UInt8Image], top_k: int = 5) -> list[Prediction]:
         """Classify every crop in one batch; ``len(result) == len(crops)``."""
+        ...
+
+
+class Localiser(Protocol):
+    """Scan → clusters: DBSCAN clusters of a scan's points with their summaries, nearest first.
+
+    :func:`lcfusion.core.clustering.localise` (numpy) and the compiled localiser of
+    :mod:`lcfusion.adapters.numba_localise` implement it, with the same results.
+    """
+
+    def __call__(
+        self,
+        scan: LaserScan,
+        extrinsic: Extrinsic | None = None,
+        camera: CameraModel | None = None,
+        config: ClusteringConfig | None = None,
+        z_m: float = 0.0,
+    ) -> list[Cluster]:
+        """The clusters of ``scan`` (pixel spans when ``camera`` is given)."""
         ...
 
 

@@ -28,6 +28,12 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--eps", type=float, default=0.1, help="DBSCAN eps, metres (0.1)")
     parser.add_argument("--min-samples", type=int, default=3, help="DBSCAN min_samples (3)")
     parser.add_argument("--features", choices=("thesis", "xy"), default="thesis")
+    parser.add_argument(
+        "--engine",
+        choices=("auto", "numpy", "numba"),
+        default="numpy",
+        help="localisation engine (numpy: one scan does not repay numba's load time)",
+    )
     parser.add_argument("--all", action="store_true", help="propose boxes for every cluster")
     parser.add_argument("--plot", type=Path, help="write a top-down PNG of the clusters here")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -40,14 +46,15 @@ def localise_command(args: argparse.Namespace) -> int:
 
     from lcfusion.adapters.formats.scan_file import load_scan
     from lcfusion.app.config import describe_validation_error
+    from lcfusion.app.localisation import localise
     from lcfusion.app.serialize import cluster_record
-    from lcfusion.core.clustering import ClusteringConfig, localise, select_clusters
+    from lcfusion.core.clustering import ClusteringConfig, select_clusters
     from lcfusion.core.proposals import propose_boxes
     from lcfusion.errors import ConfigError
 
     try:
         config = ClusteringConfig(
-            eps_m=args.eps, min_samples=args.min_samples, features=args.features
+            eps_m=args.eps, min_samples=args.min_samples, features=args.features, engine=args.engine
         )
     except ValidationError as err:
         raise ConfigError(f"invalid clustering options: {describe_validation_error(err)}") from err

@@ -1,0 +1,11 @@
+"""Compiled localisation with numba (the ``[numba]`` extra): core's clusters, about 4× faster.
+
+Importing this package imports numba; ``lcfusion.app.localisation`` does so only when the
+compiled engine is chosen.
+"""
+
+from __future__ import annotations
+
+from .localiser import compiled_labels, compiled_localise
+
+__all__ = ["compiled_labels", "compiled_localise"]

@@ -1,0 +1,243 @@
+"""The compiled localiser: :func:`lcfusion.core.clustering.localise`'s clusters, from numba loops.
+
+``compiled_localise`` has ``localise``'s signature and returns the same clusters: the same
+members, labels, order and summaries, bit for bit. In the common case — ``backend="fast"``,
+a translation-only extrinsic (the thesis'), no camera or an undistorted one — one compiled
+call goes from the ranges to the summaries, with numpy's operations in numpy's order.
+Otherwise the points, camera-frame points and features come from numpy
+(:func:`~lcfusion.core.clustering.scan_features`), other backends (``sklearn``,
+``breakpoint``) label them in numpy, a distorted camera projects them with
+:func:`~lcfusion.core.geometry.project_points`, and the compiled kernels do the rest.
+
+numba compiles the kernels on first use (about 10 s, once per machine: the compiled code is
+cached on disk, and later processes load it in well under a second).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+
+from lcfusion.core.clustering import (
+    DEFAULT_CLUSTERING,
+    ClusteringConfig,
+    ClusterTable,
+    cluster_labels,
+    clusters_from_table,
+    scan_bearing_order,
+    scan_features,
+)
+from lcfusion.core.fast_dbscan import checked_features
+from lcfusion.core.geometry import beam_table, is_undistorted_pinhole, project_points
+from lcfusion.core.types import (
+    BoolArray,
+    CameraModel,
+    Cluster,
+    Extrinsic,
+    FloatArray,
+    IntArray,
+    LaserScan,
+    ProjectionConvention,
+)
+from lcfusion.errors import ClusteringError
+
+from .kernels import (
+    FEATURE_MODES,
+    PROJECTION_MODES,
+    ClusterArrays,
+    dbscan_labels,
+    localise_translated,
+    summarise,
+)
+
+__all__ = ["compiled_labels", "compiled_localise"]
+
+_NO_INTRINSICS = np.zeros(6)
+_NO_UV = np.zeros((0, 2))
+_NO_VALUES = np.zeros(0)
+_NO_FLAGS = np.zeros(0, dtype=np.bool_)
+_NO_PROJECTION: tuple[FloatArray, FloatArray, BoolArray, BoolArray] = (
+    _NO_UV,
+    _NO_VALUES,
+    _NO_FLAGS,
+    _NO_FLAGS,
+)
+
+
+def compiled_labels(features: FloatArray, eps: float, min_samples: int) -> IntArray:
+    """scikit-learn's DBSCAN labels of (N, 2) features, compiled (−1 marks noise).
+
+    Raises:
+        ClusteringError: for eps ≤ 0 or non-finite, non-finite features, a shape other
+            than (N, 2), min_samples < 1.
+    """
+    x = checked_features(features, eps)
+    if x.shape[1] != 2:
+        raise ClusteringError(f"the compiled DBSCAN takes (N, 2) features, got {x.shape}")
+    if min_samples < 1:
+        raise ClusteringError(f"min_samples must be at least 1, got {min_samples}")
+    return dbscan_labels(x, float(eps), int(min_samples))
+
+
+def _intrinsics(camera: CameraModel) -> FloatArray:
+    """(fx, fy, cx, cy, W, H) as the kernels take them."""
+    return np.array(
+        [camera.fx, camera.fy, camera.cx, camera.cy, camera.width_px, camera.height_px],
+        dtype=np.float64,
+    )
+
+
+def _undistorted_mode(camera: CameraModel | None, convention: ProjectionConvention) -> int | None:
+    """The kernels' projection mode for no camera or an undistorted one; ``None`` if distorted."""
+    if camera is None:
+        return PROJECTION_MODES["none"]
+    if not is_undistorted_pinhole(camera):
+        return None
+    return PROJECTION_MODES["thesis" if convention == ProjectionConvention.THESIS else "optical"]
+
+
+class _Plan(NamedTuple):
+    """The single-call kernel's arguments that depend on the set-up only, not on the scan."""
+
+    translation_m: FloatArray
+    feature_mode: int
+    eps: float
+    min_samples: int
+    projection_mode: int
+    intrinsics: FloatArray
+
+
+@lru_cache(maxsize=16)
+def _single_call_plan(
+    extrinsic: Extrinsic | None, camera: CameraModel | None, config: ClusteringConfig
+) -> _Plan | None:
+    """The :func:`localise_translated` set-up, or ``None`` when that kernel does not apply.
+
+    It applies to the exact DBSCAN (``backend="fast"``, finite eps), a translation-only
+    extrinsic and no camera or an undistorted one. Cached: extrinsics and cameras are
+    immutable and hash by identity, configurations are frozen.
+    """
+    convention = ProjectionConvention(
+        extrinsic.convention if extrinsic is not None else ProjectionConvention.THESIS
+    )
+    mode = _undistorted_mode(camera, convention)
+    transform = extrinsic.laser_to_camera if extrinsic is not None else None
+    if (
+        config.backend != "fast"
+        or mode is None
+        or not np.isfinite(config.eps_m)
+        or (transform is not None and not transform.translation_only)
+    ):
+        return None
+    features = "xy" if config.features == "xy" else "thesis-" + convention.value
+    return _Plan(
+        translation_m=transform.translation_m if transform is not None else np.zeros(3),
+        feature_mode=FEATURE_MODES[features],
+        eps=float(config.eps_m),
+        min_samples=int(config.min_samples),
+        projection_mode=mode,
+        intrinsics=_intrinsics(camera) if camera is not None else _NO_INTRINSICS,
+    )
+
+
+def compiled_localise(
+    scan: LaserScan,
+    extrinsic: Extrinsic | None = None,
+    camera: CameraModel | None = None,
+    config: ClusteringConfig | None = None,
+    z_m: float = 0.0,
+) -> list[Cluster]:
+    """:func:`lcfusion.core.clustering.localise`, compiled: the same clusters, nearest first.
+
+    Raises:
+        ClusteringError: for invalid DBSCAN parameters or an unknown feature set.
+    """
+    config = config if config is not None else DEFAULT_CLUSTERING
+    plan = _single_call_plan(extrinsic, camera, config)
+    if plan is None:
+        return _localise_general(scan, extrinsic, camera, config, z_m)
+    bearings, cosines, sines = beam_table(
+        scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams
+    )
+    arrays = localise_translated(
+        scan.ranges_m,
+        bearings,
+        cosines,
+        sines,
+        scan.range_min_m,
+        scan.range_max_m,
+        float(z_m),
+        plan.translation_m,
+        plan.feature_mode,
+        plan.eps,
+        plan.min_samples,
+        plan.projection_mode,
+        plan.intrinsics,
+        scan_bearing_order(scan),
+    )
+    return clusters_from_table(_table(ClusterArrays(*arrays)))
+
+
+def _localise_general(
+    scan: LaserScan,
+    extrinsic: Extrinsic | None,
+    camera: CameraModel | None,
+    config: ClusteringConfig,
+    z_m: float,
+) -> list[Cluster]:
+    """Points, features, and labels of other backends in numpy; summaries compiled."""
+    inputs = scan_features(scan, extrinsic, config, z_m)
+    if config.backend == "fast":
+        labels = compiled_labels(inputs.features, config.eps_m, config.min_samples)
+    else:
+        labels = cluster_labels(inputs.features, config)
+    mode = _undistorted_mode(camera, inputs.convention)
+    given: tuple[FloatArray, FloatArray, BoolArray, BoolArray] = _NO_PROJECTION
+    if mode is None and camera is not None:
+        projection = project_points(inputs.points_camera_m, camera, inputs.convention)
+        mode = PROJECTION_MODES["given"]
+        given = (projection.uv_px, projection.depth_m, projection.in_front, projection.in_image)
+    arrays = ClusterArrays(
+        *summarise(
+            labels,
+            inputs.xyz_m,
+            inputs.points_camera_m,
+            inputs.beam_index,
+            inputs.ranges_m,
+            inputs.bearings_rad,
+            PROJECTION_MODES["none"] if mode is None else mode,
+            _intrinsics(camera) if camera is not None else _NO_INTRINSICS,
+            *given,
+            inputs.bearing_order,
+        )
+    )
+    return clusters_from_table(_table(arrays))
+
+
+def _table(arrays: ClusterArrays) -> ClusterTable:
+    """The kernels' columns as core's :class:`ClusterTable` (read-only arrays, floats)."""
+    for array in arrays[:5]:
+        array.setflags(write=False)
+    (nearest, b_min, b_max, width, u_min, u_max, v_median, depth, in_view, has_depth) = (
+        arrays.stats.T.tolist()
+    )
+    starts, ends = arrays.bounds.T.tolist()
+    return ClusterTable(
+        points_laser_m=arrays.points_laser_m,
+        points_camera_m=arrays.points_camera_m,
+        beam_index=arrays.beam_index,
+        starts=starts,
+        ends=ends,
+        centroids_laser_m=arrays.centroids_m,
+        nearest_m=nearest,
+        bearing_min_rad=b_min,
+        bearing_max_rad=b_max,
+        width_m=width,
+        pixel_span_u=[
+            (lo, hi) if seen else None for lo, hi, seen in zip(u_min, u_max, in_view, strict=True)
+        ],
+        pixel_v=[v if seen else None for v, seen in zip(v_median, in_view, strict=True)],
+        depth_m=[d if known else None for d, known in zip(depth, has_depth, strict=True)],
+    )
