@@ -67,6 +67,7 @@ from lcfusion.core.clustering import (
 )
 from lcfusion.core.clustering import localise as numpy_localise
 from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
+from lcfusion.core.ports import Localiser
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
 from lcfusion.core.types import (
     BoxProposal,
@@ -172,19 +173,18 @@ def same_clusters(a: Sequence[Cluster], b: Sequence[Cluster]) -> bool:
 
 
 def lcfusion_localisation(
-    scan: LaserScan, camera: CameraModel, config: PipelineConfig
+    scan: LaserScan,
+    camera: CameraModel,
+    config: PipelineConfig,
+    localiser: Localiser | None = None,
 ) -> list[BoxProposal]:
-    """What the pipeline runs before cropping: localise, select, propose boxes."""
-    clusters = localise(scan, EXTRINSIC, camera, config.clustering, z_m=config.scan_z_m)
-    selected = select_clusters(clusters, config.selection)
-    return [b for c in selected for b in propose_boxes(c, camera, EXTRINSIC, config.proposals)]
+    """What the pipeline runs before cropping: localise, select, propose boxes.
 
-
-def numpy_localisation(
-    scan: LaserScan, camera: CameraModel, config: PipelineConfig
-) -> list[BoxProposal]:
-    """:func:`lcfusion_localisation` with the numpy engine (when the default is compiled)."""
-    clusters = numpy_localise(scan, EXTRINSIC, camera, config.clustering, z_m=config.scan_z_m)
+    ``localiser`` defaults to ``config.clustering.engine``'s, resolved once per call here;
+    ``DetectionPipeline`` resolves it once when built, which callers mirror by passing it.
+    """
+    localise_scan = localiser if localiser is not None else localiser_for(config.clustering.engine)
+    clusters = localise_scan(scan, EXTRINSIC, camera, config.clustering, z_m=config.scan_z_m)
     selected = select_clusters(clusters, config.selection)
     return [b for c in selected for b in propose_boxes(c, camera, EXTRINSIC, config.proposals)]
 
@@ -222,13 +222,13 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
         "baseline: localisation": lambda: baseline_localisation(
             scan, camera, clustering, proposals
         ),
-        "lcfusion: localisation": lambda: lcfusion_localisation(scan, camera, config),
+        "lcfusion: localisation": lambda: lcfusion_localisation(scan, camera, config, engine),
     }
     if engine is not numpy_localise:
         from lcfusion.adapters.numba_localise import compiled_labels
 
-        stages["lcfusion: localisation, numpy engine"] = lambda: numpy_localisation(
-            scan, camera, config
+        stages["lcfusion: localisation, numpy engine"] = lambda: lcfusion_localisation(
+            scan, camera, config, numpy_localise
         )
         stages["lcfusion: DBSCAN (compiled)"] = lambda: compiled_labels(
             features, clustering.eps_m, clustering.min_samples

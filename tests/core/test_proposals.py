@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from pydantic import ValidationError
 from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
 
 from lcfusion.core.clustering import localise
+from lcfusion.core.geometry import undistorted_rows
 from lcfusion.core.proposals import ProposalConfig, floor_row, propose_boxes
-from lcfusion.core.types import Cluster
+from lcfusion.core.types import Cluster, Extrinsic, ProjectionConvention, Transform3D
 from lcfusion.errors import ProposalError
 
 HALF_SPAN_PX = 500.0 * math.tan(math.radians(5))
@@ -19,6 +24,21 @@ HALF_SPAN_PX = 500.0 * math.tan(math.radians(5))
 def _cluster(distance: float = 2.0) -> Cluster:
     (cluster,) = localise(wall_segment_scan([(distance, -5.0, 5.0)]), LASER_TO_OPTICAL, CAMERA)
     return cluster
+
+
+def _cluster_of(points_laser_m: np.ndarray) -> Cluster:
+    """A cluster of arbitrary laser-frame points (only the points matter to the floor row)."""
+    return Cluster(
+        label=0,
+        points_laser_m=points_laser_m,
+        points_camera_m=points_laser_m,
+        beam_index=np.arange(len(points_laser_m)),
+        centroid_laser_m=points_laser_m.mean(axis=0),
+        nearest_m=1.0,
+        bearing_min_rad=0.0,
+        bearing_max_rad=0.1,
+        width_m=0.1,
+    )
 
 
 def test_floor_line_is_the_projection_of_the_floor_below_the_object() -> None:
@@ -91,3 +111,31 @@ def test_metric_heights_without_depth_raise() -> None:
 def test_invalid_heights_are_rejected(heights: tuple[float, ...], message: str) -> None:
     with pytest.raises(ValidationError, match=message):
         ProposalConfig(heights=heights)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    points=arrays(
+        np.float64,
+        st.tuples(st.integers(1, 60), st.just(3)),
+        elements=st.floats(-4.0, 6.0, allow_nan=False, allow_infinity=False),
+    ),
+    height=st.floats(0.0, 1.0),
+    convention=st.sampled_from(["thesis", "optical"]),
+)
+def test_floor_row_of_small_and_large_clusters_is_the_max_of_the_projected_floor_rows(
+    points: np.ndarray, height: float, convention: str
+) -> None:
+    # Up to 48 points the row is computed in Python floats, beyond in numpy: both must be
+    # the largest row undistorted_rows gives the floor points in front, bit for bit.
+    extrinsic = Extrinsic(
+        Transform3D(np.eye(3), np.array([0.05, 0.015, 0.591])),
+        ProjectionConvention(convention),
+    )
+    cluster = _cluster_of(points)
+    offset = extrinsic.laser_to_camera.translation_m - height * np.array([0.0, 0.0, 1.0])
+    result = undistorted_rows(points + offset, CAMERA, extrinsic.convention)
+    assert result is not None
+    rows, front = result
+    expected = float(np.max(rows[front])) if front.any() else None
+    assert floor_row(cluster, CAMERA, extrinsic, height) == expected

@@ -28,7 +28,6 @@ relabelled 0, 1, … in that order.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from enum import Enum
 from functools import lru_cache
 from typing import Literal, NamedTuple
@@ -58,10 +57,12 @@ from lcfusion.errors import ClusteringError
 
 __all__ = [
     "DEFAULT_CLUSTERING",
+    "STAT_COLUMNS",
     "ClusterTable",
     "ClusteringConfig",
     "ScanFeatures",
     "SelectionMode",
+    "bearing_order",
     "cluster_features",
     "cluster_labels",
     "clusters_from_table",
@@ -179,7 +180,7 @@ def cluster_labels(features: FloatArray, config: ClusteringConfig) -> IntArray:
 
 def _segment_medians(
     values: FloatArray, mask: BoolArray, segment: IntArray, n_segments: int
-) -> tuple[list[float], list[bool]]:
+) -> tuple[FloatArray, BoolArray]:
     """Per segment, the median of the ``values`` where ``mask``, and whether there is one.
 
     ``segment`` names each value's segment (0 … n_segments − 1). One lexsort orders the
@@ -190,9 +191,9 @@ def _segment_medians(
     chosen = mask.nonzero()[0]
     in_segment = segment[chosen]
     counts = np.bincount(in_segment, minlength=n_segments)
-    present: list[bool] = (counts > 0).tolist()
+    present: BoolArray = counts > 0
     if chosen.size == 0:
-        return [0.0] * n_segments, present
+        return np.zeros(n_segments), present
     kept = values[chosen]
     ordered = kept[np.lexsort((kept, in_segment))]
     first = counts.cumsum() - counts
@@ -200,11 +201,11 @@ def _segment_medians(
     # Absent segments index first − 1 ≥ −1 or beyond the end: clipped, then ignored.
     low = ordered[np.minimum(first + (counts - 1) // 2, last)]
     high = ordered[np.minimum(first + counts // 2, last)]
-    medians: list[float] = ((low + high) / 2).tolist()
+    medians: FloatArray = (low + high) / 2
     return medians, present
 
 
-def _bearing_order(bearings_rad: FloatArray) -> int:
+def bearing_order(bearings_rad: FloatArray) -> int:
     """+1 when the bearings increase strictly, −1 when they decrease strictly, else 0."""
     if bearings_rad.size < 2:
         return 1
@@ -225,7 +226,7 @@ def scan_bearing_order(scan: LaserScan) -> int:
 
 @lru_cache(maxsize=32)
 def _geometry_bearing_order(angle_min_rad: float, angle_increment_rad: float, n_beams: int) -> int:
-    return _bearing_order(beam_table(angle_min_rad, angle_increment_rad, n_beams)[0])
+    return bearing_order(beam_table(angle_min_rad, angle_increment_rad, n_beams)[0])
 
 
 def _extreme_positions(
@@ -246,16 +247,19 @@ def _pixel_summaries(
     segment: IntArray,
     camera: CameraModel | None,
     convention: ProjectionConvention,
-) -> tuple[list[tuple[float, float] | None], list[float | None], list[float | None]]:
-    """Per cluster: pixel span and median row (pixels) over its points in the image, median
-    depth (metres) over its points in front; ``None`` where there are none (or no camera).
+) -> list[FloatArray | BoolArray]:
+    """Per cluster, the pixel columns of :data:`STAT_COLUMNS`: u_min, u_max, median row
+    (pixels) over its points in the image, median depth (metres) over its points in front,
+    in_view, has_depth (meaningless values where the flag is False, all False without a
+    camera).
 
     ``camera_xyz`` holds the clusters' camera-frame points grouped by cluster, cluster ``c``
     starting at ``starts[c]``; ``segment`` names each point's cluster.
     """
     n_clusters = starts.size
     if camera is None:
-        return [None] * n_clusters, [None] * n_clusters, [None] * n_clusters
+        nothing, none = np.zeros(n_clusters), np.zeros(n_clusters, dtype=bool)
+        return [nothing, nothing, nothing, nothing, none, none]
     fast = project_undistorted(camera_xyz, camera, convention)
     if fast is None:
         projection = project_points(camera_xyz, camera, convention)
@@ -268,8 +272,8 @@ def _pixel_summaries(
     else:
         uv, depth, front, inside = fast
     u = uv[:, 0]
-    u_min = np.minimum.reduceat(np.where(inside, u, np.inf), starts).tolist()
-    u_max = np.maximum.reduceat(np.where(inside, u, -np.inf), starts).tolist()
+    u_min = np.minimum.reduceat(np.where(inside, u, np.inf), starts)
+    u_max = np.maximum.reduceat(np.where(inside, u, -np.inf), starts)
     # Depth (over points in front) and row (over points in the image) of every cluster in
     # one pass: two blocks of segments.
     medians, present = _segment_medians(
@@ -278,28 +282,14 @@ def _pixel_summaries(
         np.concatenate((segment, segment + n_clusters)),
         2 * n_clusters,
     )
-    depths = [
-        m if p else None for m, p in zip(medians[:n_clusters], present[:n_clusters], strict=True)
+    return [
+        u_min,
+        u_max,
+        medians[n_clusters:],
+        medians[:n_clusters],
+        present[n_clusters:],
+        present[:n_clusters],
     ]
-    rows = [
-        m if p else None for m, p in zip(medians[n_clusters:], present[n_clusters:], strict=True)
-    ]
-    spans: list[tuple[float, float] | None] = [
-        (lo, hi) if p else None
-        for lo, hi, p in zip(u_min, u_max, present[n_clusters:], strict=True)
-    ]
-    return spans, rows, depths
-
-
-def _new_cluster(**fields: object) -> Cluster:
-    """A :class:`Cluster` from already validated fields, without the dataclass ``__init__``.
-
-    ``Cluster`` has no ``__post_init__`` (nothing to validate); filling ``__dict__`` at once
-    costs a fraction of the frozen dataclass' per-field ``object.__setattr__`` calls.
-    """
-    cluster = object.__new__(Cluster)
-    cluster.__dict__.update(fields)
-    return cluster
 
 
 def summarise_clusters(
@@ -325,7 +315,7 @@ def summarise_clusters(
         np.asarray(labels),
         camera,
         ProjectionConvention(convention),
-        _bearing_order(points.bearings_rad),
+        bearing_order(points.bearings_rad),
     )
 
 
@@ -340,7 +330,7 @@ def _summarise(
     convention: ProjectionConvention,
     bearing_order: int,
 ) -> list[Cluster]:
-    """:func:`summarise_clusters` on plain arrays; ``bearing_order`` from :func:`_bearing_order`."""
+    """:func:`summarise_clusters` on plain arrays; ``bearing_order`` from :func:`bearing_order`."""
     member = (labels >= 0).nonzero()[0]
     if member.size == 0:
         return []
@@ -377,85 +367,101 @@ def _summarise(
         first, last = _extreme_positions(bearings, starts, ends)
     chord = xyz.take(last, axis=0)[:, :2] - xyz.take(first, axis=0)[:, :2]
     widths = np.sqrt(chord[:, 0] * chord[:, 0] + chord[:, 1] * chord[:, 1])
-    spans, rows, depths = _pixel_summaries(camera_xyz, starts, segment, camera, convention)
-    return clusters_from_table(
-        ClusterTable(
-            points_laser_m=xyz,
-            points_camera_m=camera_xyz,
-            beam_index=beams,
-            starts=starts.tolist(),
-            ends=ends.tolist(),
-            centroids_laser_m=centroids,
-            nearest_m=nearest.tolist(),
-            bearing_min_rad=bearings.take(first).tolist(),
-            bearing_max_rad=bearings.take(last).tolist(),
-            width_m=widths.tolist(),
-            pixel_span_u=spans,
-            pixel_v=rows,
-            depth_m=depths,
+    first_bearings = bearings.take(first)
+    stats = np.column_stack(
+        (
+            nearest,
+            first_bearings,
+            bearings.take(last),
+            widths,
+            *_pixel_summaries(camera_xyz, starts, segment, camera, convention),
         )
+    )
+    bounds = np.column_stack((starts, ends))
+    # Nearest first; ties by the first bearing, then by label (a stable sort).
+    order = np.lexsort((first_bearings, nearest))
+    return clusters_from_table(
+        ClusterTable(xyz, camera_xyz, beams, bounds, centroids, stats, order)
     )
 
 
-@dataclass(frozen=True, eq=False)
-class ClusterTable:
-    """Every cluster of one scan as the columns a :class:`Cluster` is made of, label order.
+#: Columns of :attr:`ClusterTable.stats`, per cluster: the :class:`Cluster` fields of these
+#: names (u_min_px, u_max_px: ``pixel_span_u``; v_median_px: ``pixel_v``; depth_median_m:
+#: ``depth_m``), then two flags, 1.0 or 0.0: any point in the image, any point in front.
+STAT_COLUMNS = (
+    "nearest_m",
+    "bearing_min_rad",
+    "bearing_max_rad",
+    "width_m",
+    "u_min_px",
+    "u_max_px",
+    "v_median_px",
+    "depth_median_m",
+    "in_view",
+    "has_depth",
+)
 
-    What a localiser computes before :func:`clusters_from_table` orders the clusters and
-    builds them (the numpy one here, the compiled one of ``lcfusion.adapters``).
+
+class ClusterTable(NamedTuple):
+    """Every cluster of one scan as arrays, clusters in label order (what a localiser
+    computes before :func:`clusters_from_table` builds the clusters: the numpy one here,
+    the compiled one of ``lcfusion.adapters``).
 
     Attributes:
         points_laser_m: (M, 3) the clusters' points grouped by cluster (cluster ``c`` in rows
-            ``starts[c]:ends[c]``, its points in point order), laser frame, metres; read-only.
+            ``bounds[c, 0]:bounds[c, 1]``, its points in point order), laser frame, metres;
+            read-only.
         points_camera_m: (M, 3) the same points in the camera frame, metres; read-only.
         beam_index: (M,) their beam indices; read-only.
-        starts, ends: each cluster's rows.
+        bounds: (K, 2) each cluster's first and past-the-end row.
         centroids_laser_m: (K, 3) mean point per cluster, laser frame, metres; read-only.
-        nearest_m, bearing_min_rad, bearing_max_rad, width_m, pixel_span_u, pixel_v,
-            depth_m: per cluster, the :class:`Cluster` fields of those names.
+        stats: (K, 10) per cluster the :data:`STAT_COLUMNS`; a span or row where
+            ``in_view`` is 0, a depth where ``has_depth`` is 0, is meaningless.
+        order: (K,) the output order: nearest first, ties by the first bearing, then label.
     """
 
     points_laser_m: FloatArray
     points_camera_m: FloatArray
     beam_index: IntArray
-    starts: list[int]
-    ends: list[int]
+    bounds: IntArray
     centroids_laser_m: FloatArray
-    nearest_m: list[float]
-    bearing_min_rad: list[float]
-    bearing_max_rad: list[float]
-    width_m: list[float]
-    pixel_span_u: list[tuple[float, float] | None]
-    pixel_v: list[float | None]
-    depth_m: list[float | None]
+    stats: FloatArray
+    order: IntArray
 
 
 def clusters_from_table(table: ClusterTable) -> list[Cluster]:
-    """The table's clusters, nearest first (ties by the first bearing, then by label),
-    relabelled 0, 1, … in that order; each cluster's arrays are views of the table's."""
-    nearest, first = table.nearest_m, table.bearing_min_rad
-    order = sorted(range(len(nearest)), key=lambda c: (nearest[c], first[c]))
+    """The table's clusters in ``table.order``, relabelled 0, 1, … in that order; each
+    cluster's arrays are views of the table's."""
     xyz, camera_xyz, beams = table.points_laser_m, table.points_camera_m, table.beam_index
     centroid_rows = list(table.centroids_laser_m)
+    rows, bounds = table.stats.tolist(), table.bounds.tolist()
+    new, setattr_ = object.__new__, object.__setattr__
     clusters: list[Cluster] = []
-    for label, index in enumerate(order):
-        s, e = table.starts[index], table.ends[index]
-        clusters.append(
-            _new_cluster(
-                label=label,
-                points_laser_m=xyz[s:e],
-                points_camera_m=camera_xyz[s:e],
-                beam_index=beams[s:e],
-                centroid_laser_m=centroid_rows[index],
-                nearest_m=nearest[index],
-                bearing_min_rad=first[index],
-                bearing_max_rad=table.bearing_max_rad[index],
-                width_m=table.width_m[index],
-                pixel_span_u=table.pixel_span_u[index],
-                pixel_v=table.pixel_v[index],
-                depth_m=table.depth_m[index],
-            )
+    # Setting ``__dict__`` at once skips the frozen dataclass' per-field ``__setattr__``
+    # (``Cluster`` has no ``__post_init__``: the fields are valid by construction).
+    for label, index in enumerate(table.order.tolist()):
+        s, e = bounds[index]
+        nearest, b_min, b_max, width, u_min, u_max, row, depth, in_view, has_depth = rows[index]
+        cluster = new(Cluster)
+        setattr_(
+            cluster,
+            "__dict__",
+            {
+                "label": label,
+                "points_laser_m": xyz[s:e],
+                "points_camera_m": camera_xyz[s:e],
+                "beam_index": beams[s:e],
+                "centroid_laser_m": centroid_rows[index],
+                "nearest_m": nearest,
+                "bearing_min_rad": b_min,
+                "bearing_max_rad": b_max,
+                "width_m": width,
+                "pixel_span_u": (u_min, u_max) if in_view else None,
+                "pixel_v": row if in_view else None,
+                "depth_m": depth if has_depth else None,
+            },
         )
+        clusters.append(cluster)
     return clusters
 
 
@@ -554,7 +560,13 @@ def select_clusters(
     """
     mode = SelectionMode(mode)
     eligible = [c for c in clusters if c.pixel_span_u is not None or not require_in_view]
-    eligible.sort(key=lambda c: (c.nearest_m, c.bearing_min_rad))
     if mode is SelectionMode.CLOSEST:
-        return eligible[:1]
+        # The first of the nearest, as the stable sort below would put first.
+        return [min(eligible, key=_nearness)] if eligible else []
+    eligible.sort(key=_nearness)
     return eligible
+
+
+def _nearness(cluster: Cluster) -> tuple[float, float]:
+    """Sort key of :func:`select_clusters`: nearest range, then first bearing."""
+    return cluster.nearest_m, cluster.bearing_min_rad

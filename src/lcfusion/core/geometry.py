@@ -39,12 +39,14 @@ from lcfusion.core.types import (
 )
 
 __all__ = [
+    "MIN_DEPTH_M",
     "Projection",
     "beam_table",
     "distortion_valid_radius",
     "is_undistorted_pinhole",
     "laser_to_camera",
     "optical_from_thesis",
+    "pinhole_intrinsics",
     "project_points",
     "project_undistorted",
     "scan_arrays",
@@ -267,6 +269,11 @@ def _inside_image(uv: FloatArray, front: BoolArray, camera: CameraModel) -> Bool
             & (uv[:, 1] < camera.height_px - 0.5)
         )
     return inside
+
+
+def pinhole_intrinsics(camera: CameraModel) -> tuple[float, ...]:
+    """(fx, fy, cx, cy) of a camera, pixels, as Python floats (cached per camera)."""
+    return _pinhole_constants(camera)[0]
 
 
 def is_undistorted_pinhole(camera: CameraModel) -> bool:

@@ -22,13 +22,28 @@ from __future__ import annotations
 
 import itertools
 import math
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from lcfusion.core.geometry import project_points, undistorted_rows
-from lcfusion.core.types import BoxProposal, CameraModel, Cluster, Extrinsic
+from lcfusion.core.geometry import (
+    MIN_DEPTH_M,
+    is_undistorted_pinhole,
+    pinhole_intrinsics,
+    project_points,
+    undistorted_rows,
+)
+from lcfusion.core.types import (
+    BoxProposal,
+    CameraModel,
+    Cluster,
+    Extrinsic,
+    FloatArray,
+    ProjectionConvention,
+    Transform3D,
+)
 from lcfusion.errors import ProposalError
 
 __all__ = ["ProposalConfig", "floor_row", "propose_boxes"]
@@ -72,6 +87,44 @@ class ProposalConfig(BaseModel):
         return len(self.heights)
 
 
+@lru_cache(maxsize=32)
+def _floor_offset(transform: Transform3D, laser_height_m: float) -> FloatArray:
+    """t − h·R·ẑ, metres, camera frame: added to R·p it gives the floor point below p.
+
+    Cached per transform (immutable, hashed by identity) and height; read-only.
+    """
+    offset: FloatArray = transform.translation_m - laser_height_m * transform.rotation[:, 2]
+    offset.setflags(write=False)
+    return offset
+
+
+#: Up to this many points the floor row is computed in Python floats: the same operations
+#: as :func:`~lcfusion.core.geometry.undistorted_rows` on each point (so the same row, bit
+#: for bit) at a fraction of a dozen numpy calls' cost on a few tens of values.
+_FEW_POINTS = 48
+
+
+def _floor_row_of_few(
+    points_laser_m: FloatArray, offset: FloatArray, camera: CameraModel, convention: str
+) -> float | None:
+    """:func:`floor_row` for a translation-only extrinsic and an undistorted camera."""
+    ox, oy, oz = offset.tolist()
+    _, fy, _, cy = pinhole_intrinsics(camera)
+    rows: list[float] = []
+    if convention == ProjectionConvention.THESIS:
+        shift = camera.height_px - 2.0 * cy
+        for x, _, z in points_laser_m.tolist():
+            depth = x + ox
+            if depth > MIN_DEPTH_M:
+                rows.append(-(z + oz) * (1.0 / depth) * fy + cy + shift)
+    else:
+        for _, y, z in points_laser_m.tolist():
+            depth = z + oz
+            if depth > MIN_DEPTH_M:
+                rows.append((y + oy) * (1.0 / depth) * fy + cy)
+    return max(rows) if rows else None
+
+
 def floor_row(
     cluster: Cluster, camera: CameraModel, extrinsic: Extrinsic, laser_height_m: float
 ) -> float | None:
@@ -82,7 +135,14 @@ def floor_row(
     computed as R·(p − h·ẑ) + t = R·p + (t − h·R·ẑ), equal up to float rounding.
     """
     transform = extrinsic.laser_to_camera
-    offset = transform.translation_m - laser_height_m * transform.rotation[:, 2]
+    offset = _floor_offset(transform, laser_height_m)
+    points = cluster.points_laser_m
+    if (
+        transform.translation_only
+        and points.shape[0] <= _FEW_POINTS
+        and is_undistorted_pinhole(camera)
+    ):
+        return _floor_row_of_few(points, offset, camera, extrinsic.convention)
     if transform.translation_only:
         floor_camera = cluster.points_laser_m + offset
     else:
@@ -96,6 +156,22 @@ def floor_row(
         if np.count_nonzero(front) < front.size:
             rows = rows[front]
     return float(np.max(rows)) if rows.size else None
+
+
+def _heights_px(
+    cluster: Cluster, camera: CameraModel, config: ProposalConfig, box_width: float
+) -> list[float]:
+    """The boxes' heights in pixels (see :class:`ProposalConfig`'s ``height_unit``)."""
+    if config.height_unit == "px":
+        return list(config.heights)
+    if config.height_unit == "width":
+        return [h * box_width for h in config.heights]
+    depth = cluster.depth_m
+    if depth is None or depth <= 0.0:
+        raise ProposalError(
+            f"metric box heights need the cluster's depth, cluster {cluster.label} has none"
+        )
+    return [camera.fy * h / depth for h in config.heights]
 
 
 def propose_boxes(
@@ -124,36 +200,34 @@ def propose_boxes(
         left, right = centre - config.min_width_px / 2, centre + config.min_width_px / 2
     box_width = right - left
 
-    if config.height_unit == "px":
-        heights_px = list(config.heights)
-    elif config.height_unit == "width":
-        heights_px = [h * box_width for h in config.heights]
-    else:
-        if cluster.depth_m is None or cluster.depth_m <= 0.0:
-            raise ProposalError(
-                f"metric box heights need the cluster's depth, cluster {cluster.label} has none"
-            )
-        heights_px = [camera.fy * h / cluster.depth_m for h in config.heights]
-
-    bottom: float | None
+    heights_px = _heights_px(cluster, camera, config, box_width)
     if config.anchor == "floor":
-        bottom = floor_row(cluster, camera, extrinsic, config.laser_height_m)
-        if bottom is None:
+        floor = floor_row(cluster, camera, extrinsic, config.laser_height_m)
+        if floor is None:
             return []
-        tops = [bottom - h for h in heights_px]
-        bottoms = [bottom] * len(heights_px)
+        spans = [(floor - h, floor) for h in heights_px]
     else:
-        centre_row = cluster.pixel_v if cluster.pixel_v is not None else camera.cy
-        tops = [centre_row - h / 2 for h in heights_px]
-        bottoms = [centre_row + h / 2 for h in heights_px]
+        centre = cluster.pixel_v if cluster.pixel_v is not None else camera.cy
+        spans = [(centre - h / 2, centre + h / 2) for h in heights_px]
 
     # Python min/max, not np.clip: a numpy call per scalar costs more than the rest here.
     x0 = min(max(math.floor(left + 0.5), 0), camera.width_px)
     x1 = min(max(math.ceil(right + 0.5), 0), camera.width_px)
     boxes: list[BoxProposal] = []
-    for index, (top, low) in enumerate(zip(tops, bottoms, strict=True)):
-        y0 = min(max(math.floor(top + 0.5), 0), camera.height_px)
-        y1 = min(max(math.ceil(low + 0.5), 0), camera.height_px)
-        if x1 > x0 and y1 > y0:
-            boxes.append(BoxProposal(x0, y0, x1, y1, cluster_label=cluster.label, index=index))
+    if x1 <= x0:
+        return boxes
+    height_px, label, new = camera.height_px, cluster.label, object.__new__
+    for index, (top, low) in enumerate(spans):
+        y0 = min(max(math.floor(top + 0.5), 0), height_px)
+        y1 = min(max(math.ceil(low + 0.5), 0), height_px)
+        if y1 > y0:
+            # Set at once: the frozen dataclass' per-field __setattr__ calls skipped
+            # (BoxProposal has no __post_init__; these are checked integers).
+            box = new(BoxProposal)
+            object.__setattr__(
+                box,
+                "__dict__",
+                {"x0": x0, "y0": y0, "x1": x1, "y1": y1, "cluster_label": label, "index": index},
+            )
+            boxes.append(box)
     return boxes

@@ -13,7 +13,7 @@ is the same operation in the same float64 order as there, so the results agree b
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, NamedTuple, TypeVar, cast
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numba import njit
@@ -24,8 +24,6 @@ from lcfusion.core.types import BoolArray, FloatArray, IntArray
 __all__ = [
     "FEATURE_MODES",
     "PROJECTION_MODES",
-    "STAT_COLUMNS",
-    "ClusterArrays",
     "dbscan_labels",
     "localise_translated",
     "summarise",
@@ -39,25 +37,15 @@ PROJECTION_MODES = {"none": 0, "thesis": 1, "optical": 2, "given": 3}
 #: and laser-frame (x, y).
 FEATURE_MODES = {"thesis-thesis": 0, "thesis-optical": 1, "xy": 2}
 
-#: Columns of ``ClusterArrays.stats``.
-STAT_COLUMNS = (
-    "nearest_m",
-    "bearing_min_rad",
-    "bearing_max_rad",
-    "width_m",
-    "u_min_px",
-    "u_max_px",
-    "v_median_px",
-    "depth_median_m",
-    "in_view",
-    "has_depth",
-)
 
 #: Points closer than this to the camera plane (metres) count as behind (as in geometry).
 _MIN_DEPTH_M = 1e-6
 
 #: numpy's pairwise-summation block (``PW_BLOCKSIZE``).
 _PAIRWISE_BLOCK = 128
+
+#: Bucketing along feature 1 gives way to a full sort beyond this many buckets per point.
+_MAX_BUCKETS_PER_POINT = 4
 
 #: Longest run sorted by insertion (quadratic); longer ones go to ``np.sort`` first.
 _INSERTION_SORT_MAX = 32
@@ -67,7 +55,7 @@ _Function = TypeVar("_Function", bound=Callable[..., Any])
 
 def _compiled(function: _Function) -> _Function:
     """numba's ``njit`` (cached on disk, GIL released), typed as the Python function."""
-    return cast(_Function, njit(cache=True, nogil=True)(function))
+    return cast(_Function, njit(cache=True, nogil=True, error_model="numpy")(function))
 
 
 @_compiled
@@ -136,7 +124,8 @@ def _feature_pairs(
 def dbscan_labels(x: FloatArray, eps: float, min_samples: int) -> IntArray:
     """scikit-learn's DBSCAN labels of (N, 2) features (see ``fast_dbscan`` for the rules).
 
-    Candidates: a sweep along feature 1 with ``neighbour_search.sorted_reach``'s margin;
+    Candidates: buckets (or a sweep) along feature 1, wider than eps by
+    ``neighbour_search.sorted_reach``'s margin;
     neighbours: ``(Δx0)² + (Δx1)² ≤ eps²`` in scikit-learn's order. Core components by
     union-find whose root is the component's lowest index, so cluster k is the component with
     the k-th lowest core index; a border point joins the lowest-numbered cluster among its
@@ -146,24 +135,52 @@ def dbscan_labels(x: FloatArray, eps: float, min_samples: int) -> IntArray:
     labels = np.full(n, -1, np.int64)
     if n == 0:
         return labels
-    order = np.argsort(x[:, 1], kind="mergesort")
+    low = x[0, 1]
+    high = x[0, 1]
+    for i in range(n):
+        low = min(low, x[i, 1])
+        high = max(high, x[i, 1])
+    reach = eps + SLACK * (eps + max(abs(low), abs(high)))
+    eps2 = eps * eps
+    # Candidates of the point at position p of ``order``: positions p + 1 … window_end[p] − 1.
+    # Points are ordered by buckets of feature 1 a little wider than ``reach`` (a counting
+    # sort), so a neighbour lies in the same bucket or the next; with too many buckets for
+    # the points, by a full sort and a sweep instead.
+    width = reach * (1.0 + 1e-6)
+    order = np.empty(n, np.int64)
+    window_end = np.empty(n, np.int64)
+    if (high - low) / width < _MAX_BUCKETS_PER_POINT * n:
+        n_buckets = int((high - low) / width) + 1
+        bucket = np.empty(n, np.int64)
+        bucket_start = np.zeros(n_buckets + 2, np.int64)
+        for i in range(n):
+            b = int((x[i, 1] - low) / width)
+            bucket[i] = b
+            bucket_start[b + 1] += 1
+        for b in range(n_buckets + 1):
+            bucket_start[b + 1] += bucket_start[b]
+        fill = bucket_start.copy()
+        for i in range(n):
+            position = fill[bucket[i]]
+            order[position] = i
+            window_end[position] = bucket_start[bucket[i] + 2]
+            fill[bucket[i]] += 1
+    else:
+        order[:] = np.argsort(x[:, 1], kind="mergesort")
+        q = 0
+        for p in range(n):
+            q = max(q, p + 1)
+            limit = x[order[p], 1] + reach
+            while q < n and x[order[q], 1] <= limit:
+                q += 1
+            window_end[p] = q
     s0 = np.empty(n)
     s1 = np.empty(n)
+    n_candidates = 0
     for p in range(n):
         s0[p] = x[order[p], 0]
         s1[p] = x[order[p], 1]
-    reach = eps + SLACK * (eps + max(abs(s1[0]), abs(s1[n - 1])))
-    eps2 = eps * eps
-    window_end = np.empty(n, np.int64)
-    q = 0
-    n_candidates = 0
-    for p in range(n):
-        q = max(q, p + 1)
-        limit = s1[p] + reach
-        while q < n and s1[q] <= limit:
-            q += 1
-        window_end[p] = q
-        n_candidates += q - p - 1
+        n_candidates += window_end[p] - p - 1
     # Neighbours of sorted position p: (order[p], second[k]) for k in pairs[p]:pairs[p + 1].
     second = np.empty(n_candidates, np.int64)
     pairs = np.empty(n + 1, np.int64)
@@ -189,6 +206,14 @@ def dbscan_labels(x: FloatArray, eps: float, min_samples: int) -> IntArray:
     pairs[n] = m
     core = counts >= min_samples
     parent = np.arange(n)
+    # Consecutive core points that are neighbours (most of a scan's links, in beam order)
+    # hang straight under their run's first point: the finds below then take a hop or two.
+    for i in range(1, n):
+        if core[i] and core[i - 1]:
+            d0 = x[i, 0] - x[i - 1, 0]
+            d1 = x[i, 1] - x[i - 1, 1]
+            if d0 * d0 + d1 * d1 <= eps2:
+                parent[i] = parent[i - 1]
     for p in range(n):
         root_i = order[p]
         if not core[root_i]:
@@ -302,26 +327,6 @@ def _median(values: FloatArray, count: int) -> float:
     return (low + high) / 2
 
 
-class ClusterArrays(NamedTuple):
-    """The kernels' result: clusters in label order, their points grouped by cluster.
-
-    Attributes:
-        points_laser_m, points_camera_m, beam_index: (M, 3), (M, 3), (M,) the clusters'
-            points; cluster c owns rows ``bounds[c, 0]:bounds[c, 1]``, in point order.
-        bounds: (K, 2) each cluster's first and past-the-end row.
-        centroids_m: (K, 3) mean laser-frame point per cluster, metres.
-        stats: (K, 10) per cluster the :data:`STAT_COLUMNS` (flags as 0.0 / 1.0; spans and
-            rows meaningless where ``in_view`` is 0, depths where ``has_depth`` is 0).
-    """
-
-    points_laser_m: FloatArray
-    points_camera_m: FloatArray
-    beam_index: IntArray
-    bounds: IntArray
-    centroids_m: FloatArray
-    stats: FloatArray
-
-
 @_compiled
 def summarise(
     labels: IntArray,
@@ -337,7 +342,7 @@ def summarise(
     in_front: BoolArray,
     in_image: BoolArray,
     bearing_order: int,
-) -> tuple[FloatArray, FloatArray, IntArray, IntArray, FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray, FloatArray, FloatArray, IntArray]:
     """Per cluster of ``labels`` (−1 = noise): the statistics of ``core.clustering``.
 
     ``intrinsics`` is (fx, fy, cx, cy, W, H); ``mode`` one of :data:`PROJECTION_MODES`; in
@@ -345,7 +350,7 @@ def summarise(
     projection, otherwise they are ignored. ``bearing_order`` is +1 / −1 when the bearings
     increase / decrease along the points, 0 when neither. Projection in modes 1–2 is
     ``geometry.project_undistorted``'s arithmetic, operation for operation. Returns the
-    fields of :class:`ClusterArrays`.
+    fields of ``core.clustering.ClusterTable`` (stats in its ``STAT_COLUMNS``).
     """
     n = labels.size
     n_labels = 0
@@ -410,10 +415,11 @@ def summarise(
         for position in range(s, e):
             i = grouped[position]
             nearest = min(nearest, ranges_m[i])
-            if bearings_rad[i] < bearings_rad[grouped[first]]:
-                first = position
-            if bearings_rad[i] > bearings_rad[grouped[last]]:
-                last = position
+            if bearing_order == 0:
+                if bearings_rad[i] < bearings_rad[grouped[first]]:
+                    first = position
+                if bearings_rad[i] > bearings_rad[grouped[last]]:
+                    last = position
             if mode == 0:
                 continue
             if mode == 3:
@@ -473,7 +479,20 @@ def summarise(
         if n_front:
             stats[c, 7] = _median(depths, n_front)
             stats[c, 9] = 1.0
-    return xyz, camera, beams, bounds, centroids, stats
+    # Output order: nearest first, ties by the first bearing, then by label (stable
+    # insertion sort: a scan has tens of clusters).
+    order = np.arange(k)
+    for position in range(1, k):
+        c = order[position]
+        j = position - 1
+        while j >= 0 and (
+            stats[order[j], 0] > stats[c, 0]
+            or (stats[order[j], 0] == stats[c, 0] and stats[order[j], 1] > stats[c, 1])
+        ):
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = c
+    return xyz, camera, beams, bounds, centroids, stats, order
 
 
 @_compiled
@@ -492,7 +511,7 @@ def localise_translated(
     mode: int,
     intrinsics: FloatArray,
     bearing_order: int,
-) -> tuple[FloatArray, FloatArray, IntArray, IntArray, FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray, FloatArray, FloatArray, IntArray]:
     """Scan → clusters in one call: valid points, features, DBSCAN, summaries.
 
     The extrinsic is a translation only, the camera absent or undistorted (``mode`` 0–2).

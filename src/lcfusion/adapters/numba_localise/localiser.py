@@ -24,9 +24,9 @@ from lcfusion.core.clustering import (
     DEFAULT_CLUSTERING,
     ClusteringConfig,
     ClusterTable,
+    bearing_order,
     cluster_labels,
     clusters_from_table,
-    scan_bearing_order,
     scan_features,
 )
 from lcfusion.core.fast_dbscan import checked_features
@@ -46,7 +46,6 @@ from lcfusion.errors import ClusteringError
 from .kernels import (
     FEATURE_MODES,
     PROJECTION_MODES,
-    ClusterArrays,
     dbscan_labels,
     localise_translated,
     summarise,
@@ -142,6 +141,28 @@ def _single_call_plan(
     )
 
 
+class _SetUp(NamedTuple):
+    """What a call needs besides the ranges: its plan and the scan geometry's tables."""
+
+    key: tuple[object, ...]
+    plan: _Plan | None
+    geometry: tuple[FloatArray, FloatArray, FloatArray, int]
+
+
+#: The last call's set-up: a robot localises scan after scan with one set-up, and two cache
+#: lookups (one hashing a configuration) cost more than comparing the key by identity.
+_last_set_up: list[_SetUp] = []
+
+
+@lru_cache(maxsize=32)
+def _scan_geometry(
+    angle_min_rad: float, angle_increment_rad: float, n_beams: int
+) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+    """Bearings, cosines, sines (``geometry.beam_table``) and bearing order of a scan geometry."""
+    bearings, cosines, sines = beam_table(angle_min_rad, angle_increment_rad, n_beams)
+    return bearings, cosines, sines, bearing_order(bearings)
+
+
 def compiled_localise(
     scan: LaserScan,
     extrinsic: Extrinsic | None = None,
@@ -155,12 +176,20 @@ def compiled_localise(
         ClusteringError: for invalid DBSCAN parameters or an unknown feature set.
     """
     config = config if config is not None else DEFAULT_CLUSTERING
-    plan = _single_call_plan(extrinsic, camera, config)
+    key = (extrinsic, camera, config, scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams)
+    if _last_set_up and _last_set_up[0].key == key:  # compared by identity first
+        set_up = _last_set_up[0]
+    else:
+        set_up = _SetUp(
+            key,
+            _single_call_plan(extrinsic, camera, config),
+            _scan_geometry(scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams),
+        )
+        _last_set_up[:] = [set_up]
+    plan = set_up.plan
+    bearings, cosines, sines, bearing_order = set_up.geometry
     if plan is None:
         return _localise_general(scan, extrinsic, camera, config, z_m)
-    bearings, cosines, sines = beam_table(
-        scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams
-    )
     arrays = localise_translated(
         scan.ranges_m,
         bearings,
@@ -175,9 +204,9 @@ def compiled_localise(
         plan.min_samples,
         plan.projection_mode,
         plan.intrinsics,
-        scan_bearing_order(scan),
+        bearing_order,
     )
-    return clusters_from_table(_table(ClusterArrays(*arrays)))
+    return clusters_from_table(_table(arrays))
 
 
 def _localise_general(
@@ -199,45 +228,25 @@ def _localise_general(
         projection = project_points(inputs.points_camera_m, camera, inputs.convention)
         mode = PROJECTION_MODES["given"]
         given = (projection.uv_px, projection.depth_m, projection.in_front, projection.in_image)
-    arrays = ClusterArrays(
-        *summarise(
-            labels,
-            inputs.xyz_m,
-            inputs.points_camera_m,
-            inputs.beam_index,
-            inputs.ranges_m,
-            inputs.bearings_rad,
-            PROJECTION_MODES["none"] if mode is None else mode,
-            _intrinsics(camera) if camera is not None else _NO_INTRINSICS,
-            *given,
-            inputs.bearing_order,
-        )
+    arrays = summarise(
+        labels,
+        inputs.xyz_m,
+        inputs.points_camera_m,
+        inputs.beam_index,
+        inputs.ranges_m,
+        inputs.bearings_rad,
+        PROJECTION_MODES["none"] if mode is None else mode,
+        _intrinsics(camera) if camera is not None else _NO_INTRINSICS,
+        *given,
+        inputs.bearing_order,
     )
     return clusters_from_table(_table(arrays))
 
 
-def _table(arrays: ClusterArrays) -> ClusterTable:
-    """The kernels' columns as core's :class:`ClusterTable` (read-only arrays, floats)."""
-    for array in arrays[:5]:
+def _table(
+    arrays: tuple[FloatArray, FloatArray, IntArray, IntArray, FloatArray, FloatArray, IntArray],
+) -> ClusterTable:
+    """The kernels' result as core's :class:`ClusterTable`, its arrays read-only."""
+    for array in arrays[:3] + arrays[4:5]:
         array.setflags(write=False)
-    (nearest, b_min, b_max, width, u_min, u_max, v_median, depth, in_view, has_depth) = (
-        arrays.stats.T.tolist()
-    )
-    starts, ends = arrays.bounds.T.tolist()
-    return ClusterTable(
-        points_laser_m=arrays.points_laser_m,
-        points_camera_m=arrays.points_camera_m,
-        beam_index=arrays.beam_index,
-        starts=starts,
-        ends=ends,
-        centroids_laser_m=arrays.centroids_m,
-        nearest_m=nearest,
-        bearing_min_rad=b_min,
-        bearing_max_rad=b_max,
-        width_m=width,
-        pixel_span_u=[
-            (lo, hi) if seen else None for lo, hi, seen in zip(u_min, u_max, in_view, strict=True)
-        ],
-        pixel_v=[v if seen else None for v, seen in zip(v_median, in_view, strict=True)],
-        depth_m=[d if known else None for d, known in zip(depth, has_depth, strict=True)],
-    )
+    return ClusterTable(*arrays)
