@@ -18,6 +18,7 @@ HEAVY = (
     "rospy",
     "rosbags",
     "mujoco",
+    "numba",
 )
 
 
@@ -57,6 +58,7 @@ def test_layer_imports_only_from_itself_or_below(layer: str, forbidden: tuple[st
     ("engine", "allowed"),
     [
         ("openvino", {"adapters/classifiers/openvino_runtime.py"}),
+        ("numba", {"adapters/numba_localise/kernels.py"}),
         (
             "onnxruntime",
             # __init__ asks ONNX Runtime for a CUDA provider inside a function.

@@ -201,3 +201,16 @@ def test_sampled_real_scans_in_xy_features_label_as_sklearn(
             _sklearn(features, eps, min_samples),
             err_msg=f"{source} scan {index * 25}",
         )
+
+
+@pytest.mark.parametrize("eps", [0.1, 2e-4])
+def test_labels_are_exact_whether_candidates_come_from_buckets_or_a_sort(eps: float) -> None:
+    # 300 points over 6 m: eps 0.1 makes ~60 buckets (bucketed); eps 2e-4 would need ~30,000,
+    # over 4 per point, so the points are sorted and swept instead. Clumps of points 1e-4
+    # apart give both settings clusters.
+    rng = np.random.default_rng(7)
+    centres = rng.uniform(-3.0, 3.0, (30, 2))
+    features = np.repeat(centres, 10, axis=0) + rng.integers(0, 3, (300, 2)) * 1e-4
+    expected = _sklearn(features, eps, 3)
+    assert expected.max() >= 5  # several clusters, so the test can fail
+    np.testing.assert_array_equal(compiled_labels(features, eps, 3), expected)

@@ -558,11 +558,16 @@ def select_clusters(
     With ``require_in_view`` only clusters with a pixel span (at least one point inside the
     image) are eligible, so "closest" means the closest object the camera can see.
     """
-    mode = SelectionMode(mode)
+    if SelectionMode(mode) is SelectionMode.CLOSEST:
+        # The first of the nearest, which the stable sort below would put first.
+        best: Cluster | None = None
+        for cluster in clusters:
+            if cluster.pixel_span_u is None and require_in_view:
+                continue
+            if best is None or _nearness(cluster) < _nearness(best):
+                best = cluster
+        return [] if best is None else [best]
     eligible = [c for c in clusters if c.pixel_span_u is not None or not require_in_view]
-    if mode is SelectionMode.CLOSEST:
-        # The first of the nearest, as the stable sort below would put first.
-        return [min(eligible, key=_nearness)] if eligible else []
     eligible.sort(key=_nearness)
     return eligible
 
