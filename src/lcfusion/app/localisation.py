@@ -2,8 +2,9 @@
 
 Both give the same clusters (tested on every real scan of the shared data and on random
 ones); the compiled engine (:mod:`lcfusion.adapters.numba_localise`, extra ``[numba]``) is
-about 4× faster on a 361-beam scan and costs about a second to load in a new process (and,
-once per machine, about 10 s to compile). ``"auto"`` takes it when numba is installed.
+about 2.8× faster on a 361-beam scan (0.100 against 0.275 ms, scan to boxes, in
+``bench/run.py``) and costs ≈ 0.3 s to load in a new process (and, once per machine, ≈ 10 s to
+compile). ``"auto"`` takes it when numba is installed.
 """
 
 from __future__ import annotations

@@ -86,7 +86,7 @@ class ClusteringConfig(BaseModel):
         backend: ``"fast"`` (exact numpy DBSCAN), ``"sklearn"`` (the reference) or
             ``"breakpoint"`` (scan-order segmentation, not DBSCAN); see the module docstring.
         engine: what runs localisation in the app layer (``lcfusion.app.localisation``):
-            ``"numba"`` the compiled localiser (same clusters, about 4× faster; needs the
+            ``"numba"`` the compiled localiser (same clusters, about 3× faster; needs the
             ``[numba]`` extra), ``"numpy"`` :func:`localise` here, ``"auto"`` the compiled
             one when numba is installed. :func:`localise` itself is always numpy.
     """

@@ -1,4 +1,4 @@
-"""Compiled localisation with numba (the ``[numba]`` extra): core's clusters, about 4× faster.
+"""Compiled localisation with numba (the ``[numba]`` extra): core's clusters, ≈ 3× faster.
 
 Importing this package imports numba; ``lcfusion.app.localisation`` does so only when the
 compiled engine is chosen.
