@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from hypothesis.extra.numpy import arrays
 from sklearn.cluster import DBSCAN
 from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
+from tests.point_sets import GRID_POINTS, REAL_POINTS
 from tests.real_scans import real_scans
 
 from lcfusion.core.clustering import ClusteringConfig, localise, scan_features
@@ -141,22 +141,9 @@ def _sklearn(features: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
     return labels
 
 
-# Dyadic grid coordinates (multiples of 1/8): exact ties at eps and duplicates are common.
-_GRID_POINTS = arrays(
-    np.float64,
-    st.tuples(st.integers(0, 150), st.just(2)),
-    elements=st.integers(-24, 24).map(lambda k: k / 8.0),
-)
-_REAL_POINTS = arrays(
-    np.float64,
-    st.tuples(st.integers(0, 150), st.just(2)),
-    elements=st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False),
-)
-
-
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    features=st.one_of(_GRID_POINTS, _REAL_POINTS),
+    features=st.one_of(GRID_POINTS, REAL_POINTS),
     eps=st.sampled_from([0.125, 0.25, 0.5, 0.3, 1.0]),
     min_samples=st.integers(1, 6),
 )

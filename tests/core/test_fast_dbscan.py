@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from sklearn.cluster import DBSCAN
 from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
+from tests.point_sets import GRID_POINTS, REAL_POINTS
 from tests.real_scans import real_scans
 
 from lcfusion.core.clustering import (
@@ -45,24 +46,10 @@ def _as_set(i: np.ndarray, j: np.ndarray) -> set[tuple[int, int]]:
     return {(min(a, b), max(a, b)) for a, b in zip(i.tolist(), j.tolist(), strict=True)}
 
 
-# Dyadic grid coordinates (multiples of 1/8) make exact ties at eps and exact duplicates
-# common, and every distance is computed without rounding by both implementations.
-_GRID_POINTS = arrays(
-    np.float64,
-    st.tuples(st.integers(0, 150), st.just(2)),
-    elements=st.integers(-24, 24).map(lambda k: k / 8.0),
-)
-_REAL_POINTS = arrays(
-    np.float64,
-    st.tuples(st.integers(0, 150), st.just(2)),
-    elements=st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False),
-)
-
-
 @pytest.mark.slow
 @settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    _GRID_POINTS,
+    GRID_POINTS,
     st.sampled_from([0.125, 0.25, 0.375, 0.5, 1.0]),
     st.integers(1, 6),
 )
@@ -74,7 +61,7 @@ def test_labels_equal_sklearn_with_exact_ties_and_duplicates(
 
 
 @settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(_REAL_POINTS, st.floats(0.01, 2.0), st.integers(1, 6))
+@given(REAL_POINTS, st.floats(0.01, 2.0), st.integers(1, 6))
 def test_labels_equal_sklearn_kd_tree_on_random_floats(
     features: np.ndarray, eps: float, min_samples: int
 ) -> None:
