@@ -15,7 +15,6 @@ cached on disk, and later processes load it in well under a second).
 
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -88,12 +87,13 @@ def _intrinsics(camera: CameraModel) -> FloatArray:
     )
 
 
-def _undistorted_mode(camera: CameraModel | None, convention: ProjectionConvention) -> int | None:
-    """The kernels' projection mode for no camera or an undistorted one; ``None`` if distorted."""
+def _projection_mode(camera: CameraModel | None, convention: ProjectionConvention) -> int:
+    """The kernels' projection mode: no camera, undistorted (thesis / optical), or ``given``
+    (a distorted camera: projected beforehand with OpenCV's model)."""
     if camera is None:
         return PROJECTION_MODES["none"]
     if not is_undistorted_pinhole(camera):
-        return None
+        return PROJECTION_MODES["given"]
     return PROJECTION_MODES["thesis" if convention == ProjectionConvention.THESIS else "optical"]
 
 
@@ -108,24 +108,22 @@ class _Plan(NamedTuple):
     intrinsics: FloatArray
 
 
-@lru_cache(maxsize=16)
 def _single_call_plan(
     extrinsic: Extrinsic | None, camera: CameraModel | None, config: ClusteringConfig
 ) -> _Plan | None:
     """The :func:`localise_translated` set-up, or ``None`` when that kernel does not apply.
 
     It applies to the exact DBSCAN (``backend="fast"``, finite eps), a translation-only
-    extrinsic and no camera or an undistorted one. Cached: extrinsics and cameras are
-    immutable and hash by identity, configurations are frozen.
+    extrinsic and no camera or an undistorted one.
     """
     convention = ProjectionConvention(
         extrinsic.convention if extrinsic is not None else ProjectionConvention.THESIS
     )
-    mode = _undistorted_mode(camera, convention)
+    mode = _projection_mode(camera, convention)
     transform = extrinsic.laser_to_camera if extrinsic is not None else None
     if (
         config.backend != "fast"
-        or mode is None
+        or mode == PROJECTION_MODES["given"]
         or not np.isfinite(config.eps_m)
         or (transform is not None and not transform.translation_only)
     ):
@@ -149,12 +147,11 @@ class _SetUp(NamedTuple):
     geometry: tuple[FloatArray, FloatArray, FloatArray, int]
 
 
-#: The last call's set-up: a robot localises scan after scan with one set-up, and two cache
-#: lookups (one hashing a configuration) cost more than comparing the key by identity.
+#: The last call's set-up: a robot localises scan after scan with one set-up, and comparing
+#: its key by identity costs less than building the plan (or hashing a configuration).
 _last_set_up: list[_SetUp] = []
 
 
-@lru_cache(maxsize=32)
 def _scan_geometry(
     angle_min_rad: float, angle_increment_rad: float, n_beams: int
 ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
@@ -187,7 +184,7 @@ def compiled_localise(
         )
         _last_set_up[:] = [set_up]
     plan = set_up.plan
-    bearings, cosines, sines, bearing_order = set_up.geometry
+    bearings, cosines, sines, order = set_up.geometry
     if plan is None:
         return _localise_general(scan, extrinsic, camera, config, z_m)
     arrays = localise_translated(
@@ -204,7 +201,7 @@ def compiled_localise(
         plan.min_samples,
         plan.projection_mode,
         plan.intrinsics,
-        bearing_order,
+        order,
     )
     return clusters_from_table(_table(arrays))
 
@@ -222,11 +219,10 @@ def _localise_general(
         labels = compiled_labels(inputs.features, config.eps_m, config.min_samples)
     else:
         labels = cluster_labels(inputs.features, config)
-    mode = _undistorted_mode(camera, inputs.convention)
+    mode = _projection_mode(camera, inputs.convention)
     given: tuple[FloatArray, FloatArray, BoolArray, BoolArray] = _NO_PROJECTION
-    if mode is None and camera is not None:
+    if mode == PROJECTION_MODES["given"] and camera is not None:
         projection = project_points(inputs.points_camera_m, camera, inputs.convention)
-        mode = PROJECTION_MODES["given"]
         given = (projection.uv_px, projection.depth_m, projection.in_front, projection.in_image)
     arrays = summarise(
         labels,
@@ -235,7 +231,7 @@ def _localise_general(
         inputs.beam_index,
         inputs.ranges_m,
         inputs.bearings_rad,
-        PROJECTION_MODES["none"] if mode is None else mode,
+        mode,
         _intrinsics(camera) if camera is not None else _NO_INTRINSICS,
         *given,
         inputs.bearing_order,
