@@ -5,7 +5,7 @@
 
 Both are plain Python loops compiled by numba (``cache=True``: compiled once per machine,
 then loaded from numba's cache in a fraction of a second). They compute, in one pass each,
-what :mod:`lcfusion.core.clustering` computes with a few hundred numpy calls; every value
+what :mod:`lcfusion.core.clustering` computes with about 150 numpy calls; every value
 is the same operation in the same float64 order as there, so the results agree bit for bit
 (sums in numpy's pairwise order).
 """
@@ -18,6 +18,7 @@ from typing import Any, TypeVar, cast
 import numpy as np
 from numba import njit
 
+from lcfusion.core.geometry import MIN_DEPTH_M
 from lcfusion.core.neighbour_search import SLACK
 from lcfusion.core.types import BoolArray, FloatArray, IntArray
 
@@ -37,9 +38,6 @@ PROJECTION_MODES = {"none": 0, "thesis": 1, "optical": 2, "given": 3}
 #: and laser-frame (x, y).
 FEATURE_MODES = {"thesis-thesis": 0, "thesis-optical": 1, "xy": 2}
 
-
-#: Points closer than this to the camera plane (metres) count as behind (as in geometry).
-_MIN_DEPTH_M = 1e-6
 
 #: numpy's pairwise-summation block (``PW_BLOCKSIZE``).
 _PAIRWISE_BLOCK = 128
@@ -437,8 +435,8 @@ def summarise(
                     depth = camera[position, 2]
                     lateral_u = camera[position, 0]
                     lateral_v = camera[position, 1]
-                front = depth > _MIN_DEPTH_M
-                inverse_z = 1.0 / max(depth, _MIN_DEPTH_M)
+                front = depth > MIN_DEPTH_M
+                inverse_z = 1.0 / max(depth, MIN_DEPTH_M)
                 u = lateral_u * inverse_z * fx + cx
                 v = lateral_v * inverse_z * fy + cy
                 if mode == 1:
