@@ -23,13 +23,18 @@ from lcfusion.core.clustering import (
     DEFAULT_CLUSTERING,
     ClusteringConfig,
     ClusterTable,
-    bearing_order,
     cluster_labels,
     clusters_from_table,
+    scan_bearing_order,
     scan_features,
 )
 from lcfusion.core.fast_dbscan import checked_features
-from lcfusion.core.geometry import beam_table, is_undistorted_pinhole, project_points
+from lcfusion.core.geometry import (
+    beam_table,
+    is_undistorted_pinhole,
+    pinhole_intrinsics,
+    project_points,
+)
 from lcfusion.core.types import (
     BoolArray,
     CameraModel,
@@ -81,10 +86,7 @@ def compiled_labels(features: FloatArray, eps: float, min_samples: int) -> IntAr
 
 def _intrinsics(camera: CameraModel) -> FloatArray:
     """(fx, fy, cx, cy, W, H) as the kernels take them."""
-    return np.array(
-        [camera.fx, camera.fy, camera.cx, camera.cy, camera.width_px, camera.height_px],
-        dtype=np.float64,
-    )
+    return np.array([*pinhole_intrinsics(camera), camera.width_px, camera.height_px])
 
 
 def _projection_mode(camera: CameraModel | None, convention: ProjectionConvention) -> int:
@@ -152,14 +154,6 @@ class _SetUp(NamedTuple):
 _last_set_up: list[_SetUp] = []
 
 
-def _scan_geometry(
-    angle_min_rad: float, angle_increment_rad: float, n_beams: int
-) -> tuple[FloatArray, FloatArray, FloatArray, int]:
-    """Bearings, cosines, sines (``geometry.beam_table``) and bearing order of a scan geometry."""
-    bearings, cosines, sines = beam_table(angle_min_rad, angle_increment_rad, n_beams)
-    return bearings, cosines, sines, bearing_order(bearings)
-
-
 def compiled_localise(
     scan: LaserScan,
     extrinsic: Extrinsic | None = None,
@@ -180,7 +174,10 @@ def compiled_localise(
         set_up = _SetUp(
             key,
             _single_call_plan(extrinsic, camera, config),
-            _scan_geometry(scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams),
+            (
+                *beam_table(scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams),
+                scan_bearing_order(scan),
+            ),
         )
         _last_set_up[:] = [set_up]
     plan = set_up.plan

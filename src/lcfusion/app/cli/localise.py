@@ -8,6 +8,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from lcfusion.app.localisation import ENGINES
+
 __all__ = ["localise_command", "register"]
 
 
@@ -30,7 +32,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--features", choices=("thesis", "xy"), default="thesis")
     parser.add_argument(
         "--engine",
-        choices=("auto", "numpy", "numba"),
+        choices=ENGINES,
         default="numpy",
         help="localisation engine (numpy: one scan does not repay numba's load time)",
     )
