@@ -7,9 +7,24 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from lcfusion.core.types import Prediction, UInt8Image
 
-__all__ = ["FakeClassifier"]
+__all__ = ["BLUE", "RED", "FakeClassifier", "by_colour"]
+
+#: 60×60 RGB crops of one colour: what :func:`by_colour` tells apart.
+RED = np.zeros((60, 60, 3), np.uint8)
+RED[..., 0] = 220
+BLUE = np.zeros((60, 60, 3), np.uint8)
+BLUE[..., 2] = 220
+
+
+def by_colour(crop: UInt8Image) -> Prediction:
+    """'red poster' or 'blue poster', whichever colour dominates the crop."""
+    red, blue = float(crop[..., 0].mean()), float(crop[..., 2].mean())
+    top = ("red poster", "blue poster") if red > blue else ("blue poster", "red poster")
+    return Prediction(((top[0], 0.8), (top[1], 0.1)))
 
 
 class FakeClassifier:

@@ -7,24 +7,12 @@ import math
 
 import numpy as np
 import pytest
-from tests.fakes import FakeClassifier
+from tests.fakes import BLUE, RED, FakeClassifier, by_colour
 
 from lcfusion.adapters.synthetic_scene import Poster, SyntheticScene, make_scene
 from lcfusion.app.pipeline import TIMING_STAGES, DetectionPipeline, PipelineConfig
-from lcfusion.core.types import Prediction, UInt8Image
+from lcfusion.core.types import Prediction
 from lcfusion.errors import ConfigError, ImageError
-
-RED = np.zeros((60, 60, 3), np.uint8)
-RED[..., 0] = 220
-BLUE = np.zeros((60, 60, 3), np.uint8)
-BLUE[..., 2] = 220
-
-
-def by_colour(crop: UInt8Image) -> Prediction:
-    """'red poster' or 'blue poster', whichever colour dominates the crop."""
-    red, blue = float(crop[..., 0].mean()), float(crop[..., 2].mean())
-    top = ("red poster", "blue poster") if red > blue else ("blue poster", "red poster")
-    return Prediction(((top[0], 0.8), (top[1], 0.1)))
 
 
 @pytest.fixture(scope="module")

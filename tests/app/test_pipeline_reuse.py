@@ -5,24 +5,12 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
 import pytest
-from tests.fakes import FakeClassifier
+from tests.fakes import BLUE, RED, FakeClassifier, by_colour
 
 from lcfusion.adapters.synthetic_scene import Poster, SyntheticScene, make_scene
 from lcfusion.app.pipeline import DetectionPipeline, FrameResult, PipelineConfig, ReuseConfig
-from lcfusion.core.types import LaserScan, Prediction, UInt8Image
-
-RED = np.zeros((60, 60, 3), np.uint8)
-RED[..., 0] = 220
-BLUE = np.zeros((60, 60, 3), np.uint8)
-BLUE[..., 2] = 220
-
-
-def by_colour(crop: UInt8Image) -> Prediction:
-    red, blue = float(crop[..., 0].mean()), float(crop[..., 2].mean())
-    top = ("red poster", "blue poster") if red > blue else ("blue poster", "red poster")
-    return Prediction(((top[0], 0.8), (top[1], 0.1)))
+from lcfusion.core.types import LaserScan
 
 
 def scene(red_distance_m: float = 1.5) -> SyntheticScene:
