@@ -1,0 +1,36 @@
+"""``detect-bag`` on every real bag writes the records it wrote before the architecture change.
+
+The golden file was recorded by :mod:`tests.e2e.golden_bags` from the code before the
+message layer, the sink and the bag runner were reshaped; every line of every bag's
+``detections.jsonl`` (timings aside) and every exit code and error line must still match.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from tests.e2e.golden_bags import run_detect_bag, shared_bags
+
+GOLDEN = Path(__file__).with_name("golden") / "detect_bag_shared.json"
+
+
+@pytest.mark.slow
+def test_detect_bag_writes_the_golden_records_for_every_shared_bag(
+    shared_data: Path, tmp_path: Path
+) -> None:
+    golden: dict[str, dict[str, object]] = json.loads(GOLDEN.read_text(encoding="utf-8"))
+    bags = {str(bag.relative_to(shared_data)): bag for bag in shared_bags(shared_data)}
+    assert sorted(bags) == sorted(golden)
+    for name, bag in bags.items():
+        got = run_detect_bag(bag, tmp_path / bag.stem)
+        want = golden[name]
+        assert (got["exit_code"], got["error"]) == (want["exit_code"], want["error"]), name
+        digests, expected = got["digests"], want["digests"]
+        assert isinstance(digests, list)
+        assert isinstance(expected, list)
+        assert len(digests) == len(expected), name
+        pairs = enumerate(zip(digests, expected, strict=True))
+        first_diff = next((i for i, (a, b) in pairs if a != b), None)
+        assert first_diff is None, f"{name}: record {first_diff} differs from the golden one"
