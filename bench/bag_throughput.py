@@ -49,16 +49,16 @@ class ConstantClassifier:
 
 def child(bag: Path, mode: str, frames: bool) -> None:
     """Run once over ``bag`` and print one JSON line of measurements."""
-    from lcfusion.app.bag_run import BagRunOptions, pipeline_detector_factory, run_bag
+    from lcfusion.app.bag_run import BagRunOptions
+    from lcfusion.app.bootstrap import detect_bag
 
-    factory = pipeline_detector_factory(None, ConstantClassifier()) if mode == "fake" else None
     with tempfile.TemporaryDirectory() as out:
         base = _rss_mib()
         start = time.perf_counter()
-        summary = run_bag(
+        summary = detect_bag(
             bag,
             BagRunOptions(out_dir=Path(out), write_frames=frames, no_camera=mode != "fake"),
-            factory,
+            classifier=ConstantClassifier(),
         )
         wall = time.perf_counter() - start
     print(

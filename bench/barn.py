@@ -8,8 +8,9 @@ Usage::
 Each world runs in lcfusion's 2D kinematic simulator (Jackal-sized disc of radius 0.33 m,
 270° laser with 0.5° beams and 10 m range; see ``lcfusion.adapters.sim.barn``), once per
 controller, from the BARN start to within 1 m of the BARN goal, with BARN's 100 s timeout;
-the first contact ends a run as a collision. Prints a table, writes ``episodes.csv`` (one row
-per world and controller) and trajectory plots of a few worlds to ``--out``, and with
+the first contact ends a run as a collision (``lcfusion.app.barn``, on the mission loop).
+Prints a table, writes ``episodes.csv`` (one row per world and controller) and trajectory
+plots of a few worlds to ``--out``, and with
 ``--json`` prints
 ``{"thesis": {"success", "collisions", "timeouts", "metric"}, "lcfusion": {...}, "worlds": N}``
 as its last line.
@@ -25,16 +26,16 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from lcfusion.adapters.render_nav import plot_paths
+from lcfusion.adapters.render import plot_map
 from lcfusion.adapters.sim.barn import (
     BARN_GOAL,
     BARN_ROBOT_RADIUS_M,
     BARN_START,
-    BarnEpisode,
     BarnWorlds,
     barn_controllers,
-    run_barn_episode,
 )
+from lcfusion.adapters.sim.maps import world2d_map
+from lcfusion.app.barn import BarnEpisode, run_barn_episode
 
 DATA_DIR = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "barn"
 CONTROLLERS = ("thesis", "lcfusion")
@@ -119,9 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         index = result[CONTROLLERS[0]].world
         if index not in plotted:
             continue
-        path = plot_paths(
+        path = plot_map(
             args.out / f"barn_world_{index:03d}.png",
-            data.world(index),
+            world2d_map(data.world(index)),
             {
                 f"{name} ({result[name].status}, {result[name].time_s:.1f} s)": result[
                     name

@@ -120,7 +120,8 @@ def acfr_crops(classifier: BatchClassifier) -> list[UInt8Image]:
 
 def demo_run(scenario: str, classifier: Any, out: Path) -> dict[str, Any]:
     """One headless demo mission: per-frame (label, box) lists, stop labels, checks passed."""
-    from lcfusion.app.demo import DemoOptions, run_demo
+    from lcfusion.app.bootstrap import run_demo
+    from lcfusion.app.demo import DemoOptions
 
     options = DemoOptions(scenario=scenario, out_dir=out, video=False, progress=False)
     result = run_demo(options, classifier=classifier)

@@ -44,7 +44,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from lcfusion.adapters.ros1 import INSTALL_HINT, import_rospy, ros_available  # noqa: E402
+from lcfusion.adapters.ros import INSTALL_HINT, import_rospy, ros_available  # noqa: E402
 
 WORLD = ROOT / "tests" / "adapters" / "ros" / "world.py"
 FAKE_NODE = ROOT / "tests" / "adapters" / "ros" / "node_under_test.py"

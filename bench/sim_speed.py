@@ -8,7 +8,7 @@ The robot patrols the scenario — start → goal → start → … — with lcf
 (:func:`lcfusion.app.mission.run_mission`, one leg per goal) until the sim-time budget is
 spent, so every second of the budget is driving and detecting. Stops at objects of interest
 are disabled (a dwell skips detection); everything else is the demo's own machinery
-(:class:`lcfusion.app.demo.SimRecorder`: rendering, laser, pipeline, classifier, logs; with
+(:class:`lcfusion.app.demo.run.SimRecorder`: rendering, laser, pipeline, classifier, logs; with
 ``--out`` also the MP4 video). ``--parallel`` runs the detector on a worker thread instead of
 in the control loop. The machine may be shared, so the run is repeated (``--repeat``, 3) and
 the fastest reported, with the load average before the first. The last line is JSON:
@@ -27,10 +27,13 @@ import time
 from pathlib import Path
 
 from lcfusion.adapters.classifiers import load_classifier
+from lcfusion.adapters.formats.jsonl import JsonlDetectionSink
+from lcfusion.adapters.render.video import VideoWriter
 from lcfusion.adapters.sim import MujocoSimulator, load_scenario
-from lcfusion.app.demo import DemoOptions, SimRecorder, detector_config_for, mission_config_for
+from lcfusion.app.bootstrap import build_pipeline
+from lcfusion.app.demo import DemoParts, detector_config_for, mission_config_for
+from lcfusion.app.demo.run import SimRecorder
 from lcfusion.app.mission import InterestConfig, run_mission
-from lcfusion.app.pipeline import DetectionPipeline
 
 
 def patrol(
@@ -45,19 +48,27 @@ def patrol(
     start, goal = scenario.robot.start, scenario.mission.goal
     legs = [(goal.x_m, goal.y_m, goal.theta_rad), (start.x_m, start.y_m, start.theta_rad)]
     with tempfile.TemporaryDirectory() as scratch:
-        options = DemoOptions(
-            scenario=scenario_name,
-            out_dir=out if out is not None else Path(scratch),
-            video=out is not None,
-            parallel=parallel,
-            progress=False,
-        )
+        folder = out if out is not None else Path(scratch)
         wall_start = time.perf_counter()
         with MujocoSimulator(scenario, duration_s=seconds) as sim:
-            pipeline = DetectionPipeline(
-                classifier, sim.camera_model, sim.extrinsic, config.pipeline
+            camera = sim.camera_model
+            parts = DemoParts(
+                scenario=scenario,
+                sim=sim,
+                pipeline=build_pipeline(camera, sim.extrinsic, config, classifier),
+                sink=JsonlDetectionSink(folder / "detections.jsonl"),
+                video=(
+                    VideoWriter(
+                        folder / "camera.mp4",
+                        scenario.camera.rate_hz,
+                        (camera.width_px, camera.height_px),
+                    )
+                    if out is not None
+                    else None
+                ),
+                out_dir=folder,
             )
-            recorder = SimRecorder(scenario, sim, pipeline, options)
+            recorder = SimRecorder(parts, parallel)
             scans = leg = 0
             while sim.now() < seconds - sim.laser_period_s:
                 mission = base.model_copy(
@@ -68,7 +79,7 @@ def patrol(
                     }
                 )
                 result = run_mission(
-                    recorder, sim, sim, mission, detector=recorder.detect, on_step=recorder.on_step
+                    recorder, sim, sim, mission, detector=recorder, on_step=recorder.on_step
                 )
                 scans += len(result.trajectory)
                 leg += 1
@@ -78,8 +89,8 @@ def patrol(
     return {
         "sim_seconds": round(sim_seconds, 2),
         "wall_seconds": round(wall, 2),
-        "frames": recorder.frames,
-        "classifier_calls": recorder.classifier_calls,
+        "frames": recorder.run.frames,
+        "classifier_calls": recorder.run.classifier_calls,
         "scans": scans,
         "legs": leg,
     }

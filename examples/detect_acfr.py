@@ -32,7 +32,7 @@ import numpy as np
 from lcfusion.adapters.formats.extrinsic import load_extrinsic
 from lcfusion.adapters.formats.image import load_image_rgb
 from lcfusion.adapters.formats.scan_file import load_scan
-from lcfusion.adapters.synthetic_scene import LASER_TO_OPTICAL_ROTATION
+from lcfusion.adapters.sim.synthetic_scene import LASER_TO_OPTICAL_ROTATION
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig
 from lcfusion.app.detect_files import DetectInputs, write_detect_outputs

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from skimage import data
 
-from lcfusion.adapters.synthetic_scene import Poster, make_scene
+from lcfusion.adapters.sim.synthetic_scene import Poster, make_scene
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig
 from lcfusion.app.detect_files import DetectInputs, write_detect_outputs

@@ -2,7 +2,7 @@
 # Install ROS 1 (Noetic-era rospy, rosmaster, message packages) from Debian's own packages.
 #
 # Debian builds ROS 1 for its system python3 (3.11 on bookworm). rospy and the message packages
-# are pure Python, so lcfusion's ROS adapter (src/lcfusion/adapters/ros1.py) makes them
+# are pure Python, so lcfusion's ROS adapter (src/lcfusion/adapters/ros/environment.py) makes them
 # importable from the project's virtual environment by appending Debian's dist-packages
 # directory to sys.path when the adapter is first used -- nothing else has to be configured.
 #

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from lcfusion.adapters.sim.barn import BarnWorlds
+
 #: ../shared/data beside the checkout (present on developer machines and in CI, not in clones).
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
@@ -16,3 +18,9 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared data not found at {SHARED_DATA} (only CI and developers have it)")
     return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def barn_worlds(shared_data: Path) -> BarnWorlds:
+    """The 300 BARN worlds of ../shared/data/barn."""
+    return BarnWorlds(shared_data / "barn")

@@ -5,13 +5,15 @@ Import them as ``from tests.fakes import FakeClassifier``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from lcfusion.core.types import Prediction, UInt8Image
+from lcfusion.core.frames import FrameRecord
+from lcfusion.core.types import BoxProposal, Cluster, Detection, Prediction, UInt8Image
 
-__all__ = ["BLUE", "RED", "FakeClassifier", "by_colour"]
+__all__ = ["BLUE", "RED", "FakeClassifier", "RecordingSink", "by_colour", "detection_at"]
 
 #: 60×60 RGB crops of one colour: what :func:`by_colour` tells apart.
 RED = np.zeros((60, 60, 3), np.uint8)
@@ -97,3 +99,41 @@ class FakeClassifier:
                 self._next += 1
             predictions.append(Prediction(prediction.top_k[:top_k]))
         return predictions
+
+
+def detection_at(
+    label: str, score: float, distance_m: float, bearing_rad: float = 0.0
+) -> Detection:
+    """A detection of ``label`` on a one-point cluster at ``distance_m`` along ``bearing_rad``."""
+    point = np.array(
+        [[distance_m * math.cos(bearing_rad), distance_m * math.sin(bearing_rad), 0.0]]
+    )
+    cluster = Cluster(
+        label=0,
+        points_laser_m=point,
+        points_camera_m=point,
+        beam_index=np.zeros(1, dtype=np.int64),
+        centroid_laser_m=point[0],
+        nearest_m=distance_m,
+        bearing_min_rad=bearing_rad,
+        bearing_max_rad=bearing_rad,
+        width_m=0.0,
+    )
+    box = BoxProposal(0, 0, 0, 0)
+    return Detection(label, score, box, (box,), distance_m, bearing_rad, cluster, "fake", score)
+
+
+class RecordingSink:
+    """A :class:`~lcfusion.core.ports.DetectionSink` keeping every record in a list."""
+
+    def __init__(self) -> None:
+        self.records: list[FrameRecord] = []
+        self.closed = False
+
+    def write(self, record: FrameRecord) -> None:
+        """Keep ``record``."""
+        self.records.append(record)
+
+    def close(self) -> None:
+        """Note that the sink was closed."""
+        self.closed = True

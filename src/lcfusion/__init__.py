@@ -24,8 +24,9 @@ from lcfusion.adapters.formats.scan_file import load_scan
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
 from lcfusion.app.localisation import localise
-from lcfusion.app.pipeline import DetectionPipeline, FrameResult, PipelineConfig
+from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig
 from lcfusion.core.clustering import ClusteringConfig, select_clusters
+from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.geometry import project_points, scan_to_points
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
 from lcfusion.core.types import (
@@ -39,7 +40,6 @@ from lcfusion.core.types import (
     Pose2D,
     Prediction,
     ProjectionConvention,
-    SensorFrame,
     Transform3D,
     Twist,
 )
@@ -57,6 +57,7 @@ __all__ = [
     "DetectionPipeline",
     "DetectorConfig",
     "Extrinsic",
+    "FrameRecord",
     "FrameResult",
     "LaserPoints",
     "LaserScan",

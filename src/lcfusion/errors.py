@@ -2,10 +2,16 @@
 
 Every error raised deliberately by lcfusion derives from :class:`LcfusionError`, so a
 caller can catch the whole family at once while tests and the CLI can tell them apart.
-Messages carry the offending values (``"angle_increment_rad must be non-zero, got 0.0"``).
+Messages carry the offending values (``"angle_increment_rad must be non-zero, got 0.0"``);
+:func:`describe_validation_error` is the one wording of what pydantic rejected.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pydantic import ValidationError
 
 __all__ = [
     "BagError",
@@ -26,7 +32,12 @@ __all__ = [
     "SyncError",
     "TransformError",
     "VotingError",
+    "describe_validation_error",
 ]
+
+#: A rejected value's ``repr`` is cut to this many characters in messages (a model-level
+#: check is handed the whole mapping).
+_MAX_VALUE_CHARS = 80
 
 
 class LcfusionError(Exception):
@@ -99,3 +110,24 @@ class SimulationError(LcfusionError):
 
 class RosError(LcfusionError):
     """ROS 1 is unavailable or a ROS interaction failed."""
+
+
+def describe_validation_error(err: ValidationError) -> str:
+    """Every problem pydantic found, as ``field 'a.b': message (got value)``, joined by ``"; "``.
+
+    A key the model does not know (``extra_forbidden``) reads ``unknown key``; a missing field
+    has no value to show; the top level is ``<root>``. Callers prefix the source (a file, the
+    command-line options) and raise their own :class:`LcfusionError` subclass.
+    """
+    parts = []
+    for item in err.errors():
+        where = ".".join(str(part) for part in item["loc"]) or "<root>"
+        message = "unknown key" if item["type"] == "extra_forbidden" else item["msg"]
+        got = ""
+        if item["type"] != "missing" and "input" in item:
+            value = repr(item["input"])
+            if len(value) > _MAX_VALUE_CHARS:
+                value = value[: _MAX_VALUE_CHARS - 3] + "..."
+            got = f" (got {value})"
+        parts.append(f"field '{where}': {message}{got}")
+    return "; ".join(parts)

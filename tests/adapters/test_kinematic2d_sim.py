@@ -11,9 +11,9 @@ from lcfusion.adapters.sim.kinematic2d import (
     Kinematic2DSim,
     LabelledObject,
     LaserSpec,
-    OracleDetector,
     World2D,
 )
+from lcfusion.adapters.sim.oracle import OracleDetector
 from lcfusion.core.ports import Clock, RobotBase, SensorSource
 from lcfusion.core.types import Pose2D, Twist
 from lcfusion.errors import SimulationError
@@ -84,7 +84,7 @@ def test_driving_into_a_wall_stops_at_contact_and_counts_one_collision() -> None
     assert sim.collisions == 1
     frame = sim.read()
     assert frame is not None
-    assert frame.extras["collisions"] == 1
+    assert frame.collisions == 1
 
 
 def test_free_motion_follows_the_exact_arc() -> None:
@@ -126,7 +126,7 @@ def test_range_noise_is_seeded() -> None:
     assert not np.allclose(a, Kinematic2DSim(world, laser=laser, seed=0).scan().ranges_m)
 
 
-def test_oracle_reports_visible_objects_only() -> None:
+def test_oracle_reports_visible_objects_on_their_laser_clusters() -> None:
     world = World2D.from_shapes(
         walls=[(2.0, 0.5, 2.0, 1.5)],
         objects=[LabelledObject("carton", 2.0, 0.0, 0.2), LabelledObject("chair", 3.0, 1.0, 0.2)],
@@ -134,7 +134,10 @@ def test_oracle_reports_visible_objects_only() -> None:
     sim = Kinematic2DSim(world)
     frame = sim.read()
     assert frame is not None
-    detections = OracleDetector(sim, fov_deg=90.0)(frame)
+    result = OracleDetector(sim, fov_deg=90.0)(frame)
+    detections = result.detections
     assert [d.label for d in detections] == ["carton"]  # the chair is behind the wall
-    assert detections[0].distance_m == pytest.approx(1.8)
-    assert detections[0].bearing_rad == pytest.approx(0.0)
+    # On the laser's own cluster: its nearest return and its centroid's bearing.
+    assert detections[0].distance_m == pytest.approx(1.8, abs=0.005)
+    assert detections[0].bearing_rad == pytest.approx(0.0, abs=1e-6)
+    assert detections[0].cluster in result.clusters

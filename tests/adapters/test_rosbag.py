@@ -1,4 +1,8 @@
-"""The ROS 1 bag adapter: writing, reading back, conversions, errors, and the real bags."""
+"""The ROS 1 bag adapter: writing, reading back, topic selection, errors, and the real bags.
+
+Message conversions (encodings, malformed messages) are the message layer's table, run on the
+bag path too: ``tests/adapters/ros/test_ros1_messages.py``.
+"""
 
 from __future__ import annotations
 
@@ -12,17 +16,17 @@ from lcfusion.adapters.rosbag import (
     BagReader,
     BagWriter,
     bag_info,
-    camera_model_from_msg,
+    camera_from_msg,
     compressed_image_from_msg,
     image_from_msg,
-    pose_from_odometry,
+    odometry_from_msg,
     scan_from_msg,
     select_topics,
-    transforms_from_tf_msg,
+    transforms_from_msg,
 )
 from lcfusion.core.tf_tree import TfTree
-from lcfusion.core.types import CameraModel, LaserScan, Pose2D, Transform3D
-from lcfusion.errors import BagError, CameraModelError, ImageError
+from lcfusion.core.types import CameraModel, LaserScan, Pose2D, Transform3D, Twist
+from lcfusion.errors import BagError
 
 BAGS = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "bags"
 
@@ -51,7 +55,7 @@ def test_scan_round_trips_through_a_written_bag(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "encoding", ["rgb8", "bgr8", "bayer_rggb8", "bayer_bggr8", "bayer_gbrg8", "bayer_grbg8"]
 )
-def test_colour_encodings_decode_to_the_same_rgb(tmp_path: Path, encoding: str) -> None:
+def test_written_colour_encodings_read_back_as_the_same_rgb(tmp_path: Path, encoding: str) -> None:
     image = np.zeros((40, 60, 3), np.uint8)
     image[...] = (200, 100, 30)  # flat colour: demosaicing is exact away from the border
     with BagWriter(tmp_path / "i.bag") as writer:
@@ -63,47 +67,8 @@ def test_colour_encodings_decode_to_the_same_rgb(tmp_path: Path, encoding: str) 
     np.testing.assert_array_equal(rgb[5:-5, 5:-5], image[5:-5, 5:-5])
 
 
-def test_mono8_becomes_grey_rgb(tmp_path: Path) -> None:
-    grey = np.tile(np.arange(50, dtype=np.uint8), (20, 1))
-    with BagWriter(tmp_path / "m.bag") as writer:
-        writer.write_image(grey, 1.0, encoding="mono8")
-    (msg,) = _decoded(tmp_path / "m.bag", "/camera/image_raw")
-    rgb = image_from_msg(msg)
-    np.testing.assert_array_equal(rgb[..., 0], grey)
-    np.testing.assert_array_equal(rgb[..., 2], grey)
-
-
-def test_16uc1_depth_is_rejected_with_a_clear_message(tmp_path: Path) -> None:
-    with BagWriter(tmp_path / "d.bag") as writer:
-        writer.write_image(np.zeros((4, 5), np.uint16), 1.0, encoding="16UC1")
-    (msg,) = _decoded(tmp_path / "d.bag", "/camera/image_raw")
-    with pytest.raises(ImageError, match=r"unsupported image encoding '16UC1' \(5x4\).*depth"):
-        image_from_msg(msg)
-
-
-def test_image_with_too_little_data_is_rejected(tmp_path: Path) -> None:
-    with BagWriter(tmp_path / "short.bag") as writer:
-        msg = writer.types["sensor_msgs/msg/Image"](
-            header=writer.types["std_msgs/msg/Header"](
-                seq=0,
-                stamp=writer.types["builtin_interfaces/msg/Time"](sec=1, nanosec=0),
-                frame_id="cam",
-            ),
-            height=10,
-            width=10,
-            encoding="rgb8",
-            is_bigendian=0,
-            step=30,
-            data=np.zeros(100, np.uint8),
-        )
-        writer.write_message("/img", "sensor_msgs/msg/Image", msg, 1.0)
-    (decoded,) = _decoded(tmp_path / "short.bag", "/img")
-    with pytest.raises(ImageError, match="needs step >= 30 and 300 bytes, got step 30 and 100"):
-        image_from_msg(decoded)
-
-
 @pytest.mark.parametrize("fmt", ["jpeg", "png"])
-def test_compressed_images_decode(tmp_path: Path, fmt: str) -> None:
+def test_written_compressed_images_read_back(tmp_path: Path, fmt: str) -> None:
     image = scene_image()
     with BagWriter(tmp_path / "c.bag") as writer:
         writer.write_compressed_image(image, 1.0, fmt=fmt)
@@ -114,15 +79,7 @@ def test_compressed_images_decode(tmp_path: Path, fmt: str) -> None:
     assert np.abs(rgb.astype(int) - image.astype(int)).mean() <= mean_error_limit
 
 
-def test_corrupt_compressed_image_raises_image_error(tmp_path: Path) -> None:
-    with BagWriter(tmp_path / "bad.bag") as writer:
-        writer.write_compressed_image(b"\xff\xd8garbage", 1.0)
-    (msg,) = _decoded(tmp_path / "bad.bag", "/camera/image_raw/compressed")
-    with pytest.raises(ImageError, match=r"format 'jpeg', 9 bytes\) could not be decoded"):
-        compressed_image_from_msg(msg)
-
-
-def test_camera_info_round_trips_to_the_camera_model(tmp_path: Path) -> None:
+def test_written_camera_info_reads_back_as_the_camera_model(tmp_path: Path) -> None:
     camera = CameraModel.from_intrinsics(
         610.0,
         612.0,
@@ -136,47 +93,20 @@ def test_camera_info_round_trips_to_the_camera_model(tmp_path: Path) -> None:
     with BagWriter(tmp_path / "k.bag") as writer:
         writer.write_camera_info(camera, 3.0)
     (msg,) = _decoded(tmp_path / "k.bag", "/camera/camera_info")
-    back = camera_model_from_msg(msg)
+    back = camera_from_msg(msg)
     np.testing.assert_allclose(back.K, camera.K)
     np.testing.assert_allclose(back.distortion, camera.distortion)
     assert (back.width_px, back.height_px, back.frame_id) == (640, 480, "cam_optical")
 
 
-def test_uncalibrated_camera_info_is_rejected(tmp_path: Path) -> None:
-    with BagWriter(tmp_path / "k0.bag") as writer:
-        types = writer.types
-        header = types["std_msgs/msg/Header"](
-            seq=0, stamp=types["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="cam"
-        )
-        roi = types["sensor_msgs/msg/RegionOfInterest"](
-            x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
-        )
-        msg = types["sensor_msgs/msg/CameraInfo"](
-            header=header,
-            height=480,
-            width=640,
-            distortion_model="plumb_bob",
-            D=np.zeros(5),
-            K=np.zeros(9),
-            R=np.zeros(9),
-            P=np.zeros(12),
-            binning_x=0,
-            binning_y=0,
-            roi=roi,
-        )
-        writer.write_message("/ci", "sensor_msgs/msg/CameraInfo", msg, 1.0)
-    (decoded,) = _decoded(tmp_path / "k0.bag", "/ci")
-    with pytest.raises(CameraModelError, match="'cam' is uncalibrated"):
-        camera_model_from_msg(decoded)
-
-
-def test_odometry_gives_the_planar_pose(tmp_path: Path) -> None:
+def test_written_odometry_gives_the_planar_pose_and_zero_twist(tmp_path: Path) -> None:
     with BagWriter(tmp_path / "o.bag") as writer:
         writer.write_odometry(Pose2D(1.5, -2.0, 2.5), 1.0)
     (msg,) = _decoded(tmp_path / "o.bag", "/odom")
-    pose = pose_from_odometry(msg)
+    pose, twist = odometry_from_msg(msg)
     assert (pose.x_m, pose.y_m) == (1.5, -2.0)
     assert pose.theta_rad == pytest.approx(2.5)
+    assert twist == Twist()
 
 
 def test_tf_static_gives_back_the_laser_to_camera_transform(tmp_path: Path) -> None:
@@ -188,7 +118,7 @@ def test_tf_static_gives_back_the_laser_to_camera_transform(tmp_path: Path) -> N
     tree = TfTree()
     for topic, static in (("/tf_static", True), ("/tf", False)):
         for msg in _decoded(tmp_path / "tf.bag", topic):
-            for edge in transforms_from_tf_msg(msg):
+            for edge in transforms_from_msg(msg):
                 tree.set_transform(edge.parent, edge.child, edge.child_to_parent, 1.0, static)
     found = tree.lookup("laser", "camera_optical")
     np.testing.assert_allclose(found.as_matrix(), LASER_TO_CAMERA.as_matrix(), atol=1e-9)
@@ -272,11 +202,6 @@ def test_writer_refuses_to_overwrite(tmp_path: Path) -> None:
         BagWriter(tmp_path / "a.bag")
 
 
-def test_bayer_writer_needs_rgb(tmp_path: Path) -> None:
-    with BagWriter(tmp_path / "b.bag") as writer, pytest.raises(ImageError, match="RGB uint8"):
-        writer.write_image(np.zeros((4, 4), np.uint8), 1.0, encoding="bayer_rggb8")
-
-
 # -- real bags ------------------------------------------------------------------------------
 
 REAL_BAGS = {
@@ -342,17 +267,6 @@ def test_old_ccny_bag_is_read_through_the_ros1_typestore(bags: Path) -> None:
 def test_original_ccny_bag_assertion_becomes_a_bag_error(bags: Path) -> None:
     with pytest.raises(BagError, match=r"demo\.bag: its chunk index is inconsistent.*reindex"):
         BagReader(bags / "ccny_scan_tools/demo.bag")
-
-
-def test_scan_with_inconsistent_angle_max_is_rejected(tmp_path: Path) -> None:
-    from lcfusion.errors import ScanError
-
-    with BagWriter(tmp_path / "s.bag") as writer:
-        writer.write_scan(LaserScan(1.0, "laser", -1.0, 0.01, 0.1, 8.0, np.ones(11)))
-    (msg,) = _decoded(tmp_path / "s.bag", "/scan")
-    msg.angle_max = 2.0  # type: ignore[attr-defined]
-    with pytest.raises(ScanError, match=r"angle_max 2\.000000 rad disagrees"):
-        scan_from_msg(msg)
 
 
 def test_rate_is_the_sensor_rate_even_when_an_extracted_bag_has_gaps(bags: Path) -> None:

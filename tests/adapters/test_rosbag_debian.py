@@ -15,12 +15,13 @@ from tests.fakes import FakeClassifier
 from lcfusion.adapters.rosbag import (
     BagReader,
     BagWriter,
-    camera_model_from_msg,
+    camera_from_msg,
     image_from_msg,
     scan_from_msg,
-    transforms_from_tf_msg,
+    transforms_from_msg,
 )
-from lcfusion.app.bag_run import BagRunOptions, pipeline_detector_factory, run_bag
+from lcfusion.app.bag_run import BagRunOptions
+from lcfusion.app.bootstrap import detect_bag
 from lcfusion.core.types import Prediction, UInt8Image
 
 DEBIAN_ROSBAG = Path("/usr/lib/python3/dist-packages/rosbag")
@@ -130,10 +131,10 @@ def _contents(path: Path) -> list[tuple[str, object]]:
             elif message.topic == "/camera/image_raw":
                 out.append(("image", image_from_msg(msg).tobytes()))
             elif message.topic == "/camera/camera_info":
-                camera = camera_model_from_msg(msg)
+                camera = camera_from_msg(msg)
                 out.append(("camera", (camera.K.tolist(), camera.width_px, camera.frame_id)))
             else:
-                (edge,) = transforms_from_tf_msg(msg)
+                (edge,) = transforms_from_msg(msg)
                 matrix = np.round(edge.child_to_parent.as_matrix(), 9).tolist()
                 out.append(("tf", (edge.parent, edge.child, matrix)))
     return out
@@ -158,10 +159,10 @@ def test_detect_bag_gives_the_same_records_on_both_bags(tmp_path: Path) -> None:
         else:
             _write_with_lcfusion(bag)
         out = tmp_path / f"out_{name}"
-        run_bag(
+        detect_bag(
             bag,
             BagRunOptions(out_dir=out, write_frames=False),
-            pipeline_detector_factory(None, FakeClassifier(carton)),
+            classifier=FakeClassifier(carton),
         )
         lines = [json.loads(line) for line in (out / "detections.jsonl").read_text().splitlines()]
         for line in lines:

@@ -12,17 +12,12 @@ from tests.bag_scenes import CAMERA, EXTRINSIC, OBJECT_X_M, scene_image, scene_s
 from tests.fakes import FakeClassifier
 
 from lcfusion.adapters.rosbag import BagWriter
-from lcfusion.app.bag_run import (
-    BagRunOptions,
-    BagRunSummary,
-    FrameDetector,
-    LocalisationDetector,
-    latency_percentiles,
-    pipeline_detector_factory,
-    run_bag,
-)
-from lcfusion.app.pipeline import FrameResult
-from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, Prediction, UInt8Image
+from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, latency_percentiles
+from lcfusion.app.bootstrap import detect_bag
+from lcfusion.app.pipeline import LocalisationDetector
+from lcfusion.core.frames import FrameResult, SensorFrame
+from lcfusion.core.ports import FrameDetector
+from lcfusion.core.types import CameraModel, Extrinsic, Prediction, UInt8Image
 from lcfusion.errors import BagError, ConfigError
 
 
@@ -32,7 +27,7 @@ def _carton(_: UInt8Image) -> Prediction:
 
 def _run_carton(bag_path: Path, options: BagRunOptions) -> BagRunSummary:
     """Run ``bag_path`` through the full pipeline with a classifier that always says carton."""
-    return run_bag(bag_path, options, pipeline_detector_factory(None, FakeClassifier(_carton)))
+    return detect_bag(bag_path, options, classifier=FakeClassifier(_carton))
 
 
 def _lines(out: Path) -> list[dict[str, object]]:
@@ -48,7 +43,7 @@ def test_detection_run_finds_the_object_in_every_pair(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "scene.bag", n_scans=8)
     fake = FakeClassifier(_carton)
     out = tmp_path / "out"
-    summary = run_bag(bag.path, BagRunOptions(out_dir=out), pipeline_detector_factory(None, fake))
+    summary = detect_bag(bag.path, BagRunOptions(out_dir=out), classifier=fake)
     lines = _lines(out)
     assert [line["index"] for line in lines] == list(range(8))
     assert [line["stamp"] for line in lines] == pytest.approx(bag.scan_stamps_s)
@@ -75,7 +70,7 @@ def test_bag_without_images_is_localisation_only_and_clusters_every_scan(tmp_pat
         for k in range(6):
             writer.write_scan(scene_scan(50.0 + 0.1 * k))
     out = tmp_path / "out"
-    summary = run_bag(path, BagRunOptions(out_dir=out))
+    summary = detect_bag(path, BagRunOptions(out_dir=out))
     lines = _lines(out)
     assert len(lines) == 6
     for line in lines:
@@ -89,7 +84,7 @@ def test_bag_without_images_is_localisation_only_and_clusters_every_scan(tmp_pat
 
 def test_no_camera_ignores_the_images(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "scene.bag", n_scans=4)
-    summary = run_bag(bag.path, BagRunOptions(out_dir=tmp_path / "out", no_camera=True))
+    summary = detect_bag(bag.path, BagRunOptions(out_dir=tmp_path / "out", no_camera=True))
     assert summary.mode == "localisation"
     assert summary.frames_processed == 4
 
@@ -133,10 +128,9 @@ def test_image_size_disagreeing_with_camera_info_is_warned_per_pair(tmp_path: Pa
 
 def test_missing_tf_needs_an_extrinsic(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "t.bag", n_scans=3, with_tf=False)
-    factory = pipeline_detector_factory(None, FakeClassifier(_carton))
-    first = run_bag(bag.path, BagRunOptions(out_dir=tmp_path / "a"), factory)
+    first = _run_carton(bag.path, BagRunOptions(out_dir=tmp_path / "a"))
     assert first.warnings == {"no_extrinsic": 3}
-    second = run_bag(bag.path, BagRunOptions(out_dir=tmp_path / "b", extrinsic=EXTRINSIC), factory)
+    second = _run_carton(bag.path, BagRunOptions(out_dir=tmp_path / "b", extrinsic=EXTRINSIC))
     assert second.label_counts == {"carton": 3}
 
 
@@ -165,7 +159,7 @@ def test_bag_without_laser_scan_is_rejected(tmp_path: Path) -> None:
     with BagWriter(path) as writer:
         writer.write_camera_info(CAMERA, 1.0)
     with pytest.raises(BagError, match=r"no sensor_msgs/LaserScan topic in .*cam\.bag"):
-        run_bag(path, BagRunOptions(out_dir=tmp_path / "out"))
+        detect_bag(path, BagRunOptions(out_dir=tmp_path / "out"))
 
 
 def test_images_without_camera_info_are_rejected(tmp_path: Path) -> None:
@@ -190,10 +184,10 @@ def test_camera_model_can_come_from_outside_the_bag(tmp_path: Path) -> None:
 def test_every_and_time_window_select_frames(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "w.bag", n_scans=10, t0_s=200.0)
     out = tmp_path / "every"
-    run_bag(bag.path, BagRunOptions(out_dir=out, every=3, no_camera=True, write_frames=False))
+    detect_bag(bag.path, BagRunOptions(out_dir=out, every=3, no_camera=True, write_frames=False))
     assert [line["index"] for line in _lines(out)] == [0, 3, 6, 9]
     window = tmp_path / "window"
-    run_bag(
+    detect_bag(
         bag.path,
         BagRunOptions(out_dir=window, start_s=0.25, end_s=0.55, no_camera=True, write_frames=False),
     )
@@ -209,11 +203,11 @@ class _InterruptAt:
         self.error = error
         self.inner = LocalisationDetector()
 
-    def __call__(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:
+    def __call__(self, frame: SensorFrame, /) -> FrameResult:
         self.calls += 1
         if self.calls == self.at:
             raise self.error
-        return self.inner(scan, image)
+        return self.inner(frame)
 
 
 def _factory(detector: FrameDetector):  # type: ignore[no-untyped-def]
@@ -227,8 +221,10 @@ def test_ctrl_c_keeps_what_was_written_and_resume_completes_the_run(tmp_path: Pa
     bag = write_scene_bag(tmp_path / "r.bag", n_scans=10)
     out = tmp_path / "out"
     with pytest.raises(KeyboardInterrupt):
-        run_bag(
-            bag.path, BagRunOptions(out_dir=out), _factory(_InterruptAt(5, KeyboardInterrupt()))
+        detect_bag(
+            bag.path,
+            BagRunOptions(out_dir=out),
+            detectors=_factory(_InterruptAt(5, KeyboardInterrupt())),
         )
     assert [line["index"] for line in _lines(out)] == [0, 1, 2, 3]
     assert _summary(out)["status"] == "interrupted"
@@ -236,9 +232,11 @@ def test_ctrl_c_keeps_what_was_written_and_resume_completes_the_run(tmp_path: Pa
     with (out / "detections.jsonl").open("a") as handle:
         handle.write('{"index": 4, "stamp": 1000.4, "clus')
     with pytest.raises(ConfigError, match="already exists; pass --resume"):
-        run_bag(bag.path, BagRunOptions(out_dir=out), _factory(LocalisationDetector()))
-    summary = run_bag(
-        bag.path, BagRunOptions(out_dir=out, resume=True), _factory(LocalisationDetector())
+        detect_bag(bag.path, BagRunOptions(out_dir=out), detectors=_factory(LocalisationDetector()))
+    summary = detect_bag(
+        bag.path,
+        BagRunOptions(out_dir=out, resume=True),
+        detectors=_factory(LocalisationDetector()),
     )
     assert [line["index"] for line in _lines(out)] == list(range(10))
     assert summary.status == "complete"
@@ -250,8 +248,10 @@ def test_crash_keeps_the_lines_and_writes_a_failed_summary(tmp_path: Path) -> No
     bag = write_scene_bag(tmp_path / "r.bag", n_scans=5)
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="boom"):
-        run_bag(
-            bag.path, BagRunOptions(out_dir=out), _factory(_InterruptAt(3, RuntimeError("boom")))
+        detect_bag(
+            bag.path,
+            BagRunOptions(out_dir=out),
+            detectors=_factory(_InterruptAt(3, RuntimeError("boom"))),
         )
     assert len(_lines(out)) == 2
     assert _summary(out)["status"] == "failed"
@@ -281,12 +281,6 @@ def test_invalid_options_raise_config_error(tmp_path: Path) -> None:
         BagRunOptions(out_dir=tmp_path, start_s=2.0, end_s=1.0)
     with pytest.raises(ConfigError, match=r"fps must be positive, got 0\.0"):
         BagRunOptions(out_dir=tmp_path, video_fps=0.0)
-
-
-def test_camera_mode_without_a_detector_is_a_config_error(tmp_path: Path) -> None:
-    bag = write_scene_bag(tmp_path / "x.bag", n_scans=1)
-    with pytest.raises(ConfigError, match="needs a detector"):
-        run_bag(bag.path, BagRunOptions(out_dir=tmp_path / "out"))
 
 
 def test_latency_percentiles_of_known_samples() -> None:

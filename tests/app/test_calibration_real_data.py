@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from tests.core.calibration_scenes import ACFR_STATED
 
-from lcfusion.adapters.calibration_io import load_board_pairs
+from lcfusion.adapters.formats.calibration_files import load_board_pairs
 from lcfusion.app.calibration import calibrate_camera_files, extrinsic_from_board_folder
 from lcfusion.core.calibration.extrinsic import (
     BoardPair,

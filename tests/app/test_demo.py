@@ -15,7 +15,8 @@ from tests.fakes import FakeClassifier
 from tests.sim_support import require_rendering
 
 from lcfusion.adapters.sim import load_scenario
-from lcfusion.app.demo import DemoOptions, detector_config_for, mission_config_for, run_demo
+from lcfusion.app.bootstrap import run_demo
+from lcfusion.app.demo import DemoOptions, detector_config_for, mission_config_for
 from lcfusion.core.types import Prediction
 
 SHORT_LAB = Path(__file__).resolve().parents[1] / "e2e" / "short_lab.yaml"
@@ -101,7 +102,7 @@ def test_a_run_without_the_expected_stop_fails_its_report(tmp_path: Path) -> Non
     result = run_demo(options, classifier=_always("carton"))
     assert not result.passed
     assert result.mission.stops == []
-    (check,) = result.objects
+    (check,) = result.score.objects
     assert (check.label, check.stopped, check.stop_label) == ("espresso", False, None)
     report = json.loads((tmp_path / "report.json").read_text(encoding="utf-8"))
     assert report["stops"] == []

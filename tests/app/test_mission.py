@@ -5,12 +5,14 @@ from __future__ import annotations
 import csv
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.fakes import detection_at
 
+from lcfusion.adapters.sim.world2d_spec import load_world_spec
+from lcfusion.app.bootstrap import build_oracle_2d, build_sim_2d
 from lcfusion.app.cli import main
 from lcfusion.app.mission import (
     InterestConfig,
@@ -18,18 +20,10 @@ from lcfusion.app.mission import (
     run_mission,
     write_trajectory_csv,
 )
-from lcfusion.app.navigate2d import load_world_spec, run_navigate_2d
+from lcfusion.app.navigate2d import run_navigate_2d
+from lcfusion.core.frames import FrameResult, SensorFrame
 from lcfusion.core.navigation import integrate_pose
-from lcfusion.core.types import LaserScan, Pose2D, SensorFrame, Twist
-from lcfusion.errors import ConfigError
-
-
-@dataclass(frozen=True)
-class FakeDetection:
-    label: str
-    score: float
-    distance_m: float
-    bearing_rad: float = 0.0
+from lcfusion.core.types import LaserScan, Pose2D, Twist
 
 
 class FakeWorld:
@@ -61,16 +55,17 @@ class FakeWorld:
         scan = LaserScan(
             stamp, "laser", -math.pi / 2, math.pi / 180, 0.05, 8.0, np.full(181, math.inf)
         )
-        return SensorFrame(stamp, scan, pose=self.pose, extras={"collisions": self.collisions})
+        return SensorFrame(stamp, scan, pose=self.pose, collisions=self.collisions)
 
 
 def _detector_at(x_m: float, label: str = "carton", score: float = 0.9):
     """Reports an object at world (x_m, 0) whenever it is ahead of the robot."""
 
-    def detect(frame: SensorFrame) -> list[FakeDetection]:
+    def detect(frame: SensorFrame) -> FrameResult:
         assert frame.pose is not None
         distance = x_m - frame.pose.x_m
-        return [FakeDetection(label, score, distance)] if distance > 0 else []
+        found = [detection_at(label, score, distance)] if distance > 0 else []
+        return FrameResult(frame.stamp_s, detections=found)
 
     return detect
 
@@ -141,7 +136,8 @@ def test_trajectory_csv_has_the_documented_columns(tmp_path: Path) -> None:
 
 def test_thesis_proof_of_concept_reaches_the_goal_with_a_stop(tmp_path: Path) -> None:
     goal = (5.0, 5.2, math.radians(15.0))
-    result = run_navigate_2d(tmp_path, goal=goal)
+    sim = build_sim_2d()
+    result = run_navigate_2d(tmp_path, sim, build_oracle_2d(sim), goal=goal)
     assert result.goal_reached
     assert result.collisions == 0
     pose = result.final_pose
@@ -176,10 +172,11 @@ def test_world_file_errors_name_the_field(
 ) -> None:
     bad = tmp_path / "world.yaml"
     bad.write_text("boxes: [[1, 2, 3]]\nrobot_radius: 0.3\n")
-    with pytest.raises(ConfigError, match="robot_radius"):
-        load_world_spec(bad)
     assert main(["navigate-2d", "--world", str(bad), "--out", str(tmp_path)]) == 2
-    assert "error: invalid world file" in capsys.readouterr().err
+    assert (
+        f"error: invalid world file {bad}: field 'boxes.0.3': Field required"
+        in capsys.readouterr().err
+    )
 
 
 def test_world_file_runs_a_custom_room(tmp_path: Path) -> None:
@@ -187,6 +184,7 @@ def test_world_file_runs_a_custom_room(tmp_path: Path) -> None:
     world.write_text(
         "room: [-1, -1, 6, 1]\nboxes: [[2.5, 0.55, 0.4, 0.4, 0]]\nobjects: []\nstart: [0, 0, 0]\n"
     )
-    result = run_navigate_2d(tmp_path / "out", goal=(5.0, 0.0, 0.0), spec=load_world_spec(world))
+    sim = build_sim_2d(load_world_spec(world))
+    result = run_navigate_2d(tmp_path / "out", sim, build_oracle_2d(sim), goal=(5.0, 0.0, 0.0))
     assert result.goal_reached
     assert result.stops == []

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from tests.fakes import BLUE, RED, FakeClassifier, by_colour
 
-from lcfusion.adapters.synthetic_scene import Poster, SyntheticScene, make_scene
+from lcfusion.adapters.formats.records import frame_json
+from lcfusion.adapters.sim.synthetic_scene import Poster, SyntheticScene, make_scene
 from lcfusion.app.pipeline import TIMING_STAGES, DetectionPipeline, PipelineConfig
+from lcfusion.core.frames import SensorFrame
 from lcfusion.core.types import Prediction
 from lcfusion.errors import ConfigError, ImageError
 
@@ -185,7 +187,7 @@ def test_objects_outside_the_camera_view_are_never_classified() -> None:
 
 def test_without_an_image_only_the_localisation_runs(two_posters: SyntheticScene) -> None:
     fake = FakeClassifier(by_colour)
-    result = pipeline(two_posters, fake)(two_posters.scan, None)
+    result = pipeline(two_posters, fake)(SensorFrame(0.0, two_posters.scan))
     assert len(result.clusters) == 2
     assert result.clusters[0].pixel_span_u is not None
     assert (result.selected, result.detections, fake.calls) == ([], [], [])
@@ -195,7 +197,7 @@ def test_json_record_follows_the_detect_contract(two_posters: SyntheticScene) ->
     result = pipeline(two_posters, FakeClassifier(by_colour), selection="all").detect(
         two_posters.scan, two_posters.image
     )
-    record = json.loads(result.to_json())
+    record = json.loads(frame_json(result))
     assert set(record) == {"stamp", "clusters", "detections", "timing_ms"}
     first = record["detections"][0]
     assert {"label", "score", "distance_m", "bearing_rad", "box_xyxy", "proposals"} <= set(first)

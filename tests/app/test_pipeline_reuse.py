@@ -8,8 +8,9 @@ import math
 import pytest
 from tests.fakes import BLUE, RED, FakeClassifier, by_colour
 
-from lcfusion.adapters.synthetic_scene import Poster, SyntheticScene, make_scene
-from lcfusion.app.pipeline import DetectionPipeline, FrameResult, PipelineConfig, ReuseConfig
+from lcfusion.adapters.sim.synthetic_scene import Poster, SyntheticScene, make_scene
+from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig, ReuseConfig
+from lcfusion.core.frames import FrameResult
 from lcfusion.core.types import LaserScan
 
 

@@ -6,7 +6,13 @@ from pathlib import Path
 
 import pytest
 
-from lcfusion.app.ros_node import RosNodeConfig, load_node_config, merge_settings
+from lcfusion.app.config import (
+    RosNodeConfig,
+    RosSettings,
+    RosTopics,
+    load_node_config,
+    merge_node_config,
+)
 from lcfusion.core.types import Pose2D
 from lcfusion.errors import ConfigError
 
@@ -49,7 +55,7 @@ def test_an_invalid_param_names_its_source_and_field() -> None:
 
 
 def test_command_line_overrides_win_and_build_the_mission() -> None:
-    config = merge_settings(
+    config = merge_node_config(
         load_node_config(None, {"navigation": {"interest": {"dwell_s": 3.0}}}),
         {"navigation": {"interest": {"labels": ["espresso"]}}},
     )
@@ -57,3 +63,22 @@ def test_command_line_overrides_win_and_build_the_mission() -> None:
     assert mission.goal == (5.0, 5.2, 0.26)
     assert mission.interest.labels == ("espresso",)
     assert mission.interest.dwell_s == 3.0
+
+
+def test_an_invalid_command_line_override_names_the_command_line() -> None:
+    with pytest.raises(ConfigError, match=r"command-line options: field 'ros\.slop_s'"):
+        merge_node_config(RosNodeConfig(), {"ros": {"slop_s": -1.0}})
+
+
+def test_settings_pick_compressed_transport_from_the_topic_name() -> None:
+    assert RosSettings(topics=RosTopics(image="/camera/image_raw/compressed")).compressed()
+    assert not RosSettings().compressed()
+    assert RosSettings(image_transport="compressed").compressed()
+    assert not RosSettings(
+        topics=RosTopics(image="/camera/image_raw/compressed"), image_transport="raw"
+    ).compressed()
+
+
+def test_sync_settings_become_the_core_sync_config() -> None:
+    sync = RosSettings(slop_s=0.03, image_offset_s=-0.01, max_delay_s=0.2).sync_config()
+    assert (sync.slop_s, sync.offset_s, sync.max_delay_s) == (0.03, -0.01, 0.2)

@@ -37,7 +37,6 @@ def test_noise_free_dlt_recovers_p_k_r_t_exactly() -> None:
     np.testing.assert_allclose(result.t, POSE.translation_m, atol=1e-6)
     assert result.rms_px < 1e-6
     assert result.n == len(X)
-    np.testing.assert_allclose(result.camera_centre, POSE.inverse().translation_m, atol=1e-6)
 
 
 def test_linear_dlt_alone_is_exact_without_noise() -> None:
@@ -59,7 +58,8 @@ def test_noisy_dlt_is_bounded_and_refinement_helps() -> None:
     assert 0.55 < result.rms_px < 0.75
     assert abs(result.K[0, 0] / K_TRUE[0, 0] - 1) < 0.02
     assert abs(result.K[0, 2] - K_TRUE[0, 2]) < 15.0
-    centre_error = np.linalg.norm(result.camera_centre - POSE.inverse().translation_m)
+    # the camera centre in the world, C = −Rᵀ·t
+    centre_error = np.linalg.norm(-result.R.T @ result.t - POSE.inverse().translation_m)
     assert centre_error < 0.05
 
 

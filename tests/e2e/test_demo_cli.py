@@ -93,7 +93,8 @@ def test_demo_reaches_the_goal_and_stops_at_the_espresso_box(tmp_path: Path) -> 
 def test_a_recorded_sim_bag_reproduces_the_demo_detections(tmp_path: Path) -> None:
     from lcfusion.adapters.rosbag import BagReader
     from lcfusion.adapters.sim import load_scenario
-    from lcfusion.app.bag_run import BagRunOptions, pipeline_detector_factory, run_bag
+    from lcfusion.app.bag_run import BagRunOptions
+    from lcfusion.app.bootstrap import detect_bag
     from lcfusion.app.config import load_detector_config
     from lcfusion.app.demo import detector_config_for
 
@@ -117,9 +118,7 @@ def test_a_recorded_sim_bag_reproduces_the_demo_detections(tmp_path: Path) -> No
     config = detector_config_for(load_scenario(SHORT_LAB))
     assert load_detector_config(tmp_path / "run.bag.detector.yaml") == config
     replay = tmp_path / "replay"
-    run_bag(
-        bag, BagRunOptions(out_dir=replay, write_frames=False), pipeline_detector_factory(config)
-    )
+    detect_bag(bag, BagRunOptions(out_dir=replay, write_frames=False), config)
     demo_frames = _by_stamp(demo / "detections.jsonl")
     bag_frames = _by_stamp(replay / "detections.jsonl")
     common = sorted(set(demo_frames) & set(bag_frames))
@@ -144,7 +143,7 @@ def test_a_bad_scenario_is_a_one_line_error_naming_the_field(
     )
     assert main(["demo", str(bad), "--out", str(tmp_path / "out"), "--headless"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: obstacles.0.size: unknown key")
+    assert err.startswith(f"error: {bad}: field 'obstacles.0.size': unknown key (got 3)")
     assert "Traceback" not in err
 
 

@@ -13,7 +13,7 @@ import pytest
 from skimage import data
 from tests.e2e.conftest import CountingClassifier
 
-from lcfusion.adapters.synthetic_scene import Poster, SceneFiles, SyntheticScene, make_scene
+from lcfusion.adapters.sim.synthetic_scene import Poster, SceneFiles, SyntheticScene, make_scene
 from lcfusion.app import bootstrap
 from lcfusion.app.cli import main
 from lcfusion.app.config import ModelConfig

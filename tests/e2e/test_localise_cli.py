@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lcfusion.adapters.synthetic_scene import Poster, make_scene
+from lcfusion.adapters.sim.synthetic_scene import Poster, make_scene
 from lcfusion.app.cli import main
 
 

@@ -1,21 +1,23 @@
-"""Running the detector over a ROS 1 bag: the ``lcfusion detect-bag`` application logic.
+"""Running the detector over a bag: the ``lcfusion detect-bag`` service.
 
-:func:`run_bag` streams a bag once, pairs scans with images (:mod:`lcfusion.core.sync`),
-runs a :class:`FrameDetector` on every ``every``-th pair (or scan, localisation-only), and
-writes into ``out_dir``:
+:func:`run_bag` takes the parts :func:`lcfusion.app.bootstrap.detect_bag` builds — the bag's
+frames (:class:`~lcfusion.adapters.rosbag.frames.BagFrames`: scans paired with images by
+stamp, each with its calibration), a :class:`~lcfusion.core.ports.DetectionSink`, the
+warning log and the detectors — runs a :class:`~lcfusion.core.ports.FrameDetector` on every
+``every``-th candidate frame, and writes into ``out_dir``:
 
-* ``detections.jsonl`` — one JSON object per processed pair/scan, flushed per line:
-  ``{"stamp", "image_stamp", "clusters": [{"centroid": [x, y], "nearest_m", "n_points"}],
-  "detections": [...as detect --json...], "timing_ms": {stage: ms}, "frame"}``;
+* ``detections.jsonl`` — one record per processed pair/scan, flushed per line (the schema of
+  :mod:`lcfusion.adapters.formats.records`, with ``index``, ``image_stamp`` and ``frame``);
 * ``frames/NNNNNN.png`` — the annotated image (or a top-down view of the scan without one);
 * ``warnings.jsonl`` — one line per message that could not be used (and why);
 * ``summary.json`` — counts per label, per-stage latency percentiles, warnings by kind, the
-  synchronisation report and the run's status (``complete``, ``interrupted``, ``failed``).
+  synchronisation report and the run's status (``complete``, ``truncated``,
+  ``interrupted``, ``failed``).
 
-Ctrl-C or a crash leaves every line written so far and still writes the summary;
-``resume=True`` continues after the last complete line (a half-written last line is cut off).
-Memory is bounded: messages are read one at a time and the synchroniser holds at most
-``SyncConfig.max_pending`` messages per stream.
+Ctrl-C or a crash leaves every line written so far and still writes the summary; a resumed
+run continues after the last complete record (candidates are numbered in bag order, so the
+same options number them alike). Memory is bounded by the frames adapter: one message at a
+time, at most ``SyncConfig.max_pending`` pending per stream.
 """
 
 from __future__ import annotations
@@ -25,53 +27,40 @@ import sys
 import time
 from array import array
 from collections import Counter
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, TextIO
+from typing import Any
 
-import cv2
 import numpy as np
 
-from lcfusion.adapters.rosbag import (
-    BagMessage,
-    BagReader,
-    TopicSelection,
-    camera_model_from_msg,
-    compressed_image_from_msg,
-    image_from_msg,
-    scan_from_msg,
-    select_topics,
-    stamp_of,
-    transforms_from_tf_msg,
-)
-from lcfusion.adapters.rosbag.reader import COMPRESSED_IMAGE_TYPE
-from lcfusion.app.bootstrap import build_classifier, build_pipeline
-from lcfusion.app.config import DetectorConfig
-from lcfusion.app.localisation import localiser_for
-from lcfusion.app.pipeline import FrameResult
-from lcfusion.app.serialize import frame_record
+from lcfusion.adapters.formats.image import save_image_rgb
+from lcfusion.adapters.formats.jsonl import WarningLog, read_json_lines
+from lcfusion.adapters.render.overlay import annotate_detections
+from lcfusion.adapters.render.topdown import draw_topdown
+from lcfusion.adapters.render.video import VideoWriter
+from lcfusion.adapters.rosbag.frames import BagFrames, FrameCandidate
+from lcfusion.adapters.rosbag.info import TopicSelection
+from lcfusion.adapters.rosbag.reader import BagReader
 from lcfusion.core.clustering import ClusteringConfig
-from lcfusion.core.ports import Classifier
-from lcfusion.core.sync import Pair, StreamSynchronizer, SyncConfig
-from lcfusion.core.tf_tree import TfTree
-from lcfusion.core.types import (
-    CameraModel,
-    Cluster,
-    Extrinsic,
-    LaserScan,
-    UInt8Image,
-)
-from lcfusion.errors import BagError, ConfigError, ImageError, LcfusionError
+from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
+from lcfusion.core.ports import DetectionSink, FrameDetector
+from lcfusion.core.sync import SyncConfig
+from lcfusion.core.types import CameraModel, Extrinsic, UInt8Image
+from lcfusion.errors import BagError, ConfigError, LcfusionError
 
 __all__ = [
+    "DEFAULT_SYNC",
+    "DETECTIONS_FILE",
+    "SUMMARY_FILE",
+    "WARNINGS_FILE",
     "BagRunOptions",
+    "BagRunParts",
     "BagRunSummary",
     "DetectorFactory",
-    "FrameDetector",
-    "LocalisationDetector",
+    "camera_mode",
+    "check_out_dir",
     "latency_percentiles",
-    "pipeline_detector_factory",
     "run_bag",
 ]
 
@@ -83,61 +72,9 @@ FRAMES_DIR = "frames"
 #: recording order (recorders log on arrival, drivers stamp on acquisition).
 DEFAULT_SYNC = SyncConfig(slop_s=0.05, max_delay_s=0.5)
 
-
-class FrameDetector(Protocol):
-    """Runs on one scan and (optionally) its paired RGB image."""
-
-    def __call__(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:
-        """Detect in one frame."""
-        ...
-
-
-#: Builds a detector for a camera and extrinsic (called again when either changes).
+#: The detector for a calibration: ``detectors(camera, extrinsic)`` (called for every frame;
+#: :class:`lcfusion.app.bootstrap.DetectorCache` rebuilds only when the calibration changes).
 DetectorFactory = Callable[[CameraModel, Extrinsic], FrameDetector]
-
-
-class LocalisationDetector:
-    """Localisation only: DBSCAN clusters of the scan, no recognition."""
-
-    def __init__(
-        self,
-        config: ClusteringConfig | None = None,
-        extrinsic: Extrinsic | None = None,
-        camera: CameraModel | None = None,
-    ) -> None:
-        """Cluster with ``config``; ``extrinsic``/``camera`` only add pixel spans."""
-        self.config = config if config is not None else ClusteringConfig()
-        self.extrinsic = extrinsic
-        self.camera = camera
-        self._localise = localiser_for(self.config.engine)
-
-    def __call__(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:  # noqa: ARG002
-        """Cluster the scan (the image is not used)."""
-        start = time.perf_counter()
-        clusters = self._localise(scan, self.extrinsic, self.camera, self.config)
-        elapsed_ms = (time.perf_counter() - start) * 1e3
-        return FrameResult(scan.stamp_s, clusters, [], [], {"localise": elapsed_ms})
-
-
-def pipeline_detector_factory(
-    config: DetectorConfig | None = None, classifier: Classifier | None = None
-) -> DetectorFactory:
-    """A factory of :class:`~lcfusion.app.pipeline.DetectionPipeline` detectors, built through
-    :mod:`lcfusion.app.bootstrap`.
-
-    The classifier (``config.model``, unless ``classifier`` is given) is built on the first
-    call only, so a localisation-only run never loads a network; later pipelines (a new
-    camera_info or TF) share it.
-    """
-    detector_config = config if config is not None else DetectorConfig()
-    shared: list[Classifier] = [] if classifier is None else [classifier]
-
-    def build(camera: CameraModel, extrinsic: Extrinsic) -> FrameDetector:
-        if not shared:
-            shared.append(build_classifier(detector_config.model))
-        return build_pipeline(camera, extrinsic, detector_config, shared[0])
-
-    return build
 
 
 @dataclass(frozen=True)
@@ -157,7 +94,7 @@ class BagRunOptions:
         write_frames: write annotated PNG frames.
         video_fps: also write the annotated frames as an MP4 (OpenCV ``mp4v``) at this
             frame rate; ``None`` for no video. Each run (a resumed one too) writes its own
-            ``video_NNNNNN.mp4``, named by its first frame index.
+            ``video_NNNNNN.mp4``, named by the first candidate index it may hold.
         sync: pairing parameters (slop, offset).
         clustering: DBSCAN parameters for localisation-only runs.
     """
@@ -232,471 +169,225 @@ def latency_percentiles(
     return out
 
 
-class _Outputs:
-    """The output folder: append-only JSONL files, frames, and the resume point."""
+@dataclass(frozen=True, eq=False)
+class BagRunParts:
+    """What :func:`run_bag` works with (built by :func:`lcfusion.app.bootstrap.detect_bag`).
 
-    def __init__(self, out_dir: Path, resume: bool) -> None:
-        self.dir = out_dir
-        self.dir.mkdir(parents=True, exist_ok=True)
-        self.detections_path = out_dir / DETECTIONS_FILE
-        self.warnings_path = out_dir / WARNINGS_FILE
-        self.resume_after_index = -1
-        if self.detections_path.exists() and self.detections_path.stat().st_size > 0:
-            if not resume:
-                raise ConfigError(
-                    f"{self.detections_path} already exists; pass --resume to continue that run "
-                    "or choose another --out"
-                )
-            self.resume_after_index = _cut_to_last_complete_line(self.detections_path)
-        elif not resume and self.warnings_path.exists():
-            self.warnings_path.unlink()
-        (out_dir / FRAMES_DIR).mkdir(exist_ok=True)
-        self.video: Any = None  # cv2.VideoWriter, opened with the first frame
-        self.video_size: tuple[int, int] = (0, 0)
-        self.detections: TextIO = self.detections_path.open("a", encoding="utf-8")
-        self.warnings: TextIO = self.warnings_path.open("a", encoding="utf-8")
+    Attributes:
+        frames: the bag's candidate frames.
+        sink: receives one record per processed frame (``detections.jsonl``).
+        warnings: the warning log the frames adapter also writes to.
+        localiser: the detector of frames without an image (localisation only).
+        detectors: the detector for a calibration (camera mode); ``None`` without a camera.
+        resume_after_index: candidates up to this index were written by an earlier run.
+        video: receives every annotated frame (``--video``), or ``None``.
+    """
 
-    def write_line(self, handle: TextIO, record: dict[str, object]) -> None:
-        handle.write(json.dumps(record, allow_nan=False) + "\n")
-        handle.flush()
-
-    def add_video_frame(self, picture_rgb: UInt8Image, index: int, fps: float) -> None:
-        height, width = picture_rgb.shape[:2]
-        if self.video is None:
-            path = self.dir / f"video_{index:06d}.mp4"
-            self.video = cv2.VideoWriter(
-                str(path), cv2.VideoWriter.fourcc(*"mp4v"), fps, (width, height)
-            )
-            if not self.video.isOpened():
-                raise ImageError(f"OpenCV cannot write an MP4 video to {path}")
-            self.video_size = (width, height)
-        if (width, height) != self.video_size:
-            picture_rgb = np.asarray(cv2.resize(picture_rgb, self.video_size), dtype=np.uint8)
-        self.video.write(cv2.cvtColor(picture_rgb, cv2.COLOR_RGB2BGR))
-
-    def close(self) -> None:
-        if self.video is not None:
-            self.video.release()
-        self.detections.close()
-        self.warnings.close()
+    frames: BagFrames
+    sink: DetectionSink
+    warnings: WarningLog
+    localiser: FrameDetector
+    detectors: DetectorFactory | None = None
+    resume_after_index: int = -1
+    video: VideoWriter | None = None
 
 
-def _cut_to_last_complete_line(path: Path) -> int:
-    """Drop a half-written last line; return the frame index of the last complete one."""
-    data = path.read_bytes()
-    good_end = 0
-    last_index = -1
-    position = 0
-    for line in data.splitlines(keepends=True):
-        position += len(line)
-        if not line.endswith(b"\n"):
-            break
-        try:
-            record = json.loads(line)
-            last_index = int(record["index"])
-        except (ValueError, KeyError, TypeError):
-            break
-        good_end = position
-    if good_end < len(data):
-        with path.open("r+b") as handle:
-            handle.truncate(good_end)
-    return last_index
+def camera_mode(reader: BagReader, selection: TopicSelection, options: BagRunOptions) -> bool:
+    """Whether the run pairs images (the bag has them and ``no_camera`` is off).
+
+    Raises:
+        BagError: the bag has no LaserScan topic, or images but no camera model at all.
+    """
+    if selection.scan is None:
+        topics = [f"{t.name} ({t.msgtype})" for t in reader.topics()]
+        raise BagError(f"no sensor_msgs/LaserScan topic in {reader.path}; topics: {topics}")
+    with_camera = selection.image is not None and not options.no_camera
+    if with_camera and selection.camera_info is None and options.camera is None:
+        raise BagError(
+            f"{reader.path} has images on {selection.image} but no sensor_msgs/CameraInfo "
+            "topic; pass --camera CAMERA.yaml, --camera-info-topic or --no-camera"
+        )
+    return with_camera
 
 
-@dataclass
-class _State:
-    """Mutable counters of a run."""
+def check_out_dir(out_dir: Path, resume: bool) -> None:
+    """Refuse to start a new run over an earlier run's records unless resuming.
 
-    warnings: Counter[str] = field(default_factory=Counter)
-    frames_this_run: int = 0
-    candidates: int = 0
-    messages_read: int = 0
+    Raises:
+        ConfigError: ``out_dir`` already holds a non-empty ``detections.jsonl`` and ``resume``
+            is off.
+    """
+    detections = out_dir / DETECTIONS_FILE
+    if not resume and detections.exists() and detections.stat().st_size > 0:
+        raise ConfigError(
+            f"{detections} already exists; pass --resume to continue that run "
+            "or choose another --out"
+        )
 
 
 class _Run:
     """One pass over a bag (see :func:`run_bag`)."""
 
-    def __init__(
-        self,
-        selection: TopicSelection,
-        options: BagRunOptions,
-        outputs: _Outputs,
-        detector_factory: DetectorFactory | None,
-    ) -> None:
-        self.selection = selection
+    def __init__(self, parts: BagRunParts, options: BagRunOptions) -> None:
+        self.parts = parts
         self.options = options
-        self.outputs = outputs
-        self.camera_mode = selection.image is not None and not options.no_camera
-        self.factory = detector_factory
-        self.state = _State()
-        self.tf = TfTree()
-        self.camera: CameraModel | None = options.camera
-        self.detector: FrameDetector | None = None
-        self._detector_key: tuple[object, ...] | None = None
-        self.localiser = LocalisationDetector(options.clustering, options.extrinsic)
-        self.sync: StreamSynchronizer[LaserScan, BagMessage] = StreamSynchronizer(options.sync)
+        self.out_dir = Path(options.out_dir)
+        self.frames_this_run = 0
+        self.candidates = 0
+        self.video = parts.video
+        if options.write_frames:
+            (self.out_dir / FRAMES_DIR).mkdir(parents=True, exist_ok=True)
 
-    # -- warnings --------------------------------------------------------------------------
+    def drive(self, bar: Any) -> str:
+        """Process every candidate frame; returns the run status."""
+        frames = self.parts.frames
 
-    def warn(self, kind: str, message: str, stamp_s: float | None, topic: str | None) -> None:
-        self.state.warnings[kind] += 1
-        self.outputs.write_line(
-            self.outputs.warnings,
-            {"kind": kind, "message": message, "stamp": stamp_s, "topic": topic},
-        )
-
-    # -- message handling ------------------------------------------------------------------
-
-    def handle(self, message: BagMessage) -> None:
-        topic = message.topic
-        if topic in self.selection.tf:
-            self._handle_tf(message)
-        elif topic == self.selection.camera_info and self.options.camera is None:
-            try:
-                self.camera = camera_model_from_msg(message.decode())
-            except (LcfusionError, ValueError) as err:
-                self.warn("bad_camera_info", str(err), message.log_time_s, topic)
-        elif topic == self.selection.scan:
-            scan = self._decode_scan(message)
-            if scan is None:
-                return
-            if self.camera_mode:
-                for pair in self.sync.push_scan(scan.stamp_s, scan):
-                    self._process_pair(pair)
-            else:
-                index = self._take_turn()
-                if index is not None:
-                    self._emit(index, scan, None, None, self.localiser)
-        elif topic == self.selection.image and self.camera_mode:
-            try:
-                stamp = _header_stamp(message)
-            except BagError as err:
-                self.warn("bad_image", str(err), message.log_time_s, topic)
-                return
-            for pair in self.sync.push_image(stamp, message):
-                self._process_pair(pair)
-
-    def drive(self, messages: Iterator[BagMessage], bar: Any) -> str:
-        """Handle every message, then flush the synchroniser; returns the run status."""
-        status = "complete"
-        while True:
-            try:
-                message = next(messages)
-            except StopIteration:
-                break
-            except BagError as err:
-                # Damage part-way through the bag: keep what was written and stop cleanly.
-                self.warn("bag_corrupt", str(err), None, None)
-                status = "truncated"
-                break
-            self.state.messages_read += 1
-            self.handle(message)
+        def on_message() -> None:
             bar.update(1)
-            if self.state.messages_read % 50 == 0:
+            if frames.messages_read % 50 == 0:
                 bar.set_postfix(
-                    pairs=self.sync.report.pairs,
-                    frames=self.state.frames_this_run,
-                    warnings=sum(self.state.warnings.values()),
+                    pairs=frames.sync_report.pairs,
+                    frames=self.frames_this_run,
+                    warnings=sum(self.parts.warnings.counts.values()),
                     refresh=False,
                 )
-        if self.camera_mode:
-            for pair in self.sync.flush():
-                self._process_pair(pair)
-        return status
 
-    def _handle_tf(self, message: BagMessage) -> None:
-        try:
-            edges = transforms_from_tf_msg(message.decode())
-            for edge in edges:
-                self.tf.set_transform(
-                    edge.parent,
-                    edge.child,
-                    edge.child_to_parent,
-                    edge.stamp_s,
-                    static=message.topic.endswith("tf_static"),
-                )
-        except LcfusionError as err:
-            self.warn("bad_tf", str(err), message.log_time_s, message.topic)
-
-    def _decode_scan(self, message: BagMessage) -> LaserScan | None:
-        try:
-            return scan_from_msg(message.decode())
-        except LcfusionError as err:
-            self.warn("bad_scan", str(err), message.log_time_s, message.topic)
-            return None
+        for candidate in frames.candidates(on_message):
+            index = self._take_turn()
+            if index is not None:
+                self._process(index, candidate)
+        return "truncated" if frames.truncated else "complete"
 
     def _take_turn(self) -> int | None:
-        """The frame index of this candidate if it is to be processed now, else ``None``.
+        """The index of this candidate if it is to be processed now, else ``None``.
 
         Candidates (pairs, or scans without a camera) are numbered in bag order, so a resumed
         run with the same options numbers them the same and skips those already written.
         """
-        index = self.state.candidates
-        self.state.candidates += 1
-        if index % self.options.every or index <= self.outputs.resume_after_index:
+        index = self.candidates
+        self.candidates += 1
+        if index % self.options.every or index <= self.parts.resume_after_index:
             return None
         return index
 
-    def _process_pair(self, pair: Pair[LaserScan, BagMessage]) -> None:
-        index = self._take_turn()
-        if index is None:
+    def _process(self, index: int, candidate: FrameCandidate) -> None:
+        frame = self.parts.frames.frame(candidate)
+        if frame is None:
             return
-        message = pair.image
+        detector = self.parts.localiser
+        if frame.image is not None:
+            if self.parts.detectors is None or frame.camera is None or frame.extrinsic is None:
+                raise ConfigError("detection over images needs a detector; use --no-camera")
+            detector = self.parts.detectors(frame.camera, frame.extrinsic)
         try:
-            decoded = message.decode()
-            if message.msgtype == COMPRESSED_IMAGE_TYPE:
-                image = compressed_image_from_msg(decoded)
-            else:
-                image = image_from_msg(decoded)
+            result = detector(frame)
         except LcfusionError as err:
-            self.warn("bad_image", str(err), pair.image_stamp_s, message.topic)
-            return
-        detector = self._camera_detector(pair.scan, image, pair.image_stamp_s, message.topic)
-        if detector is not None:
-            self._emit(index, pair.scan, image, pair.image_stamp_s, detector)
-
-    def _camera_detector(
-        self, scan: LaserScan, image: UInt8Image, image_stamp_s: float, topic: str
-    ) -> FrameDetector | None:
-        camera = self.camera
-        if camera is None:
-            self.warn("no_camera_info", "no camera_info received yet", image_stamp_s, topic)
-            return None
-        if image.shape[0] != camera.height_px or image.shape[1] != camera.width_px:
-            self.warn(
-                "image_size_mismatch",
-                f"image is {image.shape[1]}x{image.shape[0]} but camera_info says "
-                f"{camera.width_px}x{camera.height_px}",
-                image_stamp_s,
-                topic,
+            self.parts.warnings.warn(
+                "detector_error", str(err), frame.stamp_s, self.parts.frames.selection.scan
             )
-            return None
-        extrinsic = self.options.extrinsic
-        if extrinsic is None:
-            try:
-                extrinsic = Extrinsic(self.tf.lookup(scan.frame_id, camera.frame_id))
-            except LcfusionError as err:
-                self.warn("no_extrinsic", str(err), image_stamp_s, topic)
-                return None
-        key = (
-            camera.K.tobytes(),
-            camera.distortion.tobytes(),
-            camera.width_px,
-            camera.height_px,
-            extrinsic.laser_to_camera.as_matrix().tobytes(),
-            extrinsic.convention,
-        )
-        if self.detector is None or key != self._detector_key:
-            if self.factory is None:
-                raise ConfigError("camera mode needs a detector factory")
-            self.detector = self.factory(camera, extrinsic)
-            self._detector_key = key
-        return self.detector
-
-    def _emit(
-        self,
-        index: int,
-        scan: LaserScan,
-        image: UInt8Image | None,
-        image_stamp_s: float | None,
-        detector: FrameDetector,
-    ) -> None:
-        try:
-            result = detector(scan, image)
-        except LcfusionError as err:
-            self.warn("detector_error", str(err), scan.stamp_s, self.selection.scan)
             return
         timing = dict(result.timing_ms)
         frame_name: str | None = None
-        if self.options.write_frames or self.options.video_fps is not None:
+        if self.options.write_frames or self.video is not None:
             start = time.perf_counter()
-            picture = (
-                _annotate(image, result) if image is not None else _top_down(scan, result.clusters)
-            )
+            picture = self._picture(frame, result)
             if self.options.write_frames:
                 frame_name = f"{FRAMES_DIR}/{index:06d}.png"
-                path = self.outputs.dir / frame_name
-                if not cv2.imwrite(str(path), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR)):
-                    raise ImageError(f"could not write {path}")
-            if self.options.video_fps is not None:
-                self.outputs.add_video_frame(picture, index, self.options.video_fps)
+                save_image_rgb(picture, self.out_dir / frame_name)
+            if self.video is not None:
+                self.video.write(picture)
             timing["render"] = (time.perf_counter() - start) * 1e3
-        record = frame_record(scan.stamp_s, result.clusters, result.detections, timing)
-        record.update({"index": index, "image_stamp": image_stamp_s, "frame": frame_name})
-        self.outputs.write_line(self.outputs.detections, record)
-        self.state.frames_this_run += 1
-
-
-def _header_stamp(message: BagMessage) -> float:
-    try:
-        return stamp_of(message.decode())
-    except AttributeError as err:
-        raise BagError(f"{message.msgtype} on {message.topic} has no header stamp") from err
-
-
-_COLOURS = [(230, 25, 75), (60, 180, 75), (255, 225, 25), (0, 130, 200), (245, 130, 48)]
-
-
-def _annotate(image: UInt8Image, result: FrameResult) -> UInt8Image:
-    """The image with cluster spans (thin) and detection boxes, labels and distances (thick)."""
-    canvas = np.ascontiguousarray(image.copy())
-    height = canvas.shape[0]
-    for cluster in result.clusters:
-        if cluster.pixel_span_u is not None:
-            u0, u1 = (round(v) for v in cluster.pixel_span_u)
-            v = round(cluster.pixel_v) if cluster.pixel_v is not None else height // 2
-            colour = _COLOURS[cluster.label % len(_COLOURS)]
-            cv2.line(canvas, (u0, v), (u1, v), colour, 2)
-    for detection in result.detections:
-        x0, y0, x1, y1 = detection.box.as_xyxy()
-        colour = _COLOURS[detection.cluster.label % len(_COLOURS)]
-        cv2.rectangle(canvas, (x0, y0), (x1 - 1, y1 - 1), colour, 2)
-        text = f"{detection.label} {detection.probability:.2f} {detection.distance_m:.2f} m"
-        cv2.putText(
-            canvas, text, (x0 + 2, max(y0 - 4, 12)), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, 1
+        timed = FrameResult(
+            result.stamp_s,
+            result.clusters,
+            result.selected,
+            result.detections,
+            timing,
+            result.n_forward_passes,
+            result.n_reused,
         )
-    result_image: UInt8Image = canvas
-    return result_image
+        self.parts.sink.write(FrameRecord(timed, index, frame.image_stamp_s, frame_file=frame_name))
+        self.frames_this_run += 1
+
+    def _picture(self, frame: SensorFrame, result: FrameResult) -> UInt8Image:
+        """The annotated image (cluster spans and detections), or the scan from above."""
+        if frame.image is not None:
+            return annotate_detections(frame.image, result.detections, result.clusters)
+        return draw_topdown(frame.scan, result.clusters, size_px=400)
+
+    def close(self) -> None:
+        if self.video is not None:
+            self.video.close()
+        self.parts.sink.close()
+        self.parts.warnings.close()
 
 
-def _top_down(scan: LaserScan, clusters: list[Cluster], size_px: int = 400) -> UInt8Image:
-    """A top-down view of the scan (laser at the bottom centre, X up), clusters coloured."""
-    canvas = np.full((size_px, size_px, 3), 255, dtype=np.uint8)
-    finite = scan.ranges_m[np.isfinite(scan.ranges_m)]
-    reach = float(min(scan.range_max_m, finite.max() if finite.size else 1.0, 30.0)) or 1.0
-    scale = (size_px / 2 - 10) / reach
-    origin = np.array([size_px / 2, size_px - 10.0])
-
-    def to_px(xy: np.ndarray[Any, np.dtype[np.float64]]) -> np.ndarray[Any, np.dtype[np.int32]]:
-        px = np.column_stack([origin[0] - xy[:, 1] * scale, origin[1] - xy[:, 0] * scale])
-        return np.round(px).astype(np.int32)
-
-    bearings = scan.bearings_rad()
-    valid = (
-        np.isfinite(scan.ranges_m)
-        & (scan.ranges_m >= scan.range_min_m)
-        & (scan.ranges_m <= scan.range_max_m)
-    )
-    xy = np.column_stack(
-        [
-            scan.ranges_m[valid] * np.cos(bearings[valid]),
-            scan.ranges_m[valid] * np.sin(bearings[valid]),
-        ]
-    )
-    px = np.clip(to_px(xy), 0, size_px - 1)
-    canvas[px[:, 1], px[:, 0]] = (90, 90, 90)
-    for cluster in clusters:
-        colour = _COLOURS[cluster.label % len(_COLOURS)]
-        points = to_px(cluster.points_laser_m[:, :2])
-        for k in range(points.shape[0]):
-            cv2.circle(canvas, (int(points[k, 0]), int(points[k, 1])), 2, colour, -1)
-    cv2.circle(canvas, (int(origin[0]), int(origin[1])), 4, (0, 0, 0), -1)
-    return canvas
-
-
-def _summarise(run: _Run, status: str, started: float, reader: BagReader) -> BagRunSummary:
+def _summarise(run: _Run, status: str, started: float) -> BagRunSummary:
     """Summary over every line of ``detections.jsonl`` (earlier resumed runs included)."""
     labels: Counter[str] = Counter()
     samples: dict[str, array[float]] = {}  # 8 bytes a sample: summaries of long bags stay small
-    frames = 0
+    n_frames = 0
     clusters = 0
-    for record in _read_jsonl(run.outputs.detections_path):
-        frames += 1
+    for record in read_json_lines(run.out_dir / DETECTIONS_FILE):
+        n_frames += 1
         clusters += len(record.get("clusters", []))
         for detection in record.get("detections", []):
             labels[str(detection["label"])] += 1
         for stage, value in record.get("timing_ms", {}).items():
             samples.setdefault(stage, array("d")).append(float(value))
     warnings: Counter[str] = Counter(
-        str(w.get("kind", "?")) for w in _read_jsonl(run.outputs.warnings_path)
+        str(w.get("kind", "?")) for w in read_json_lines(run.parts.warnings.path)
     )
+    frames = run.parts.frames
     return BagRunSummary(
         status=status,
-        mode="detection" if run.camera_mode else "localisation",
-        bag=str(reader.path),
-        selected=run.selection.as_dict(),
-        frames_processed=frames,
-        frames_this_run=run.state.frames_this_run,
-        messages_read=run.state.messages_read,
+        mode="detection" if frames.camera_mode else "localisation",
+        bag=str(frames.reader.path),
+        selected=frames.selection.as_dict(),
+        frames_processed=n_frames,
+        frames_this_run=run.frames_this_run,
+        messages_read=frames.messages_read,
         label_counts=dict(labels.most_common()),
         clusters_total=clusters,
         latency_ms=latency_percentiles(samples),
         warnings=dict(sorted(warnings.items())),
-        sync=run.sync.report.as_dict() if run.camera_mode else {},
+        sync=frames.sync_report.as_dict() if frames.camera_mode else {},
         wall_s=time.perf_counter() - started,
-        out_dir=str(run.outputs.dir),
+        out_dir=str(run.out_dir),
     )
 
 
-def _read_jsonl(path: Path) -> Iterator[dict[str, Any]]:
-    if not path.exists():
-        return
-    with path.open(encoding="utf-8") as handle:
-        for line in handle:
-            if line.endswith("\n"):
-                try:
-                    yield json.loads(line)
-                except ValueError:
-                    continue
+def run_bag(parts: BagRunParts, options: BagRunOptions, progress: bool = False) -> BagRunSummary:
+    """Run detection (or localisation only) over a bag's frames; see the module docstring.
 
+    Per-message problems are warnings. Ctrl-C (``KeyboardInterrupt``) and any other exception
+    propagate after the records are closed and ``summary.json`` is written.
 
-def run_bag(
-    bag_path: str | Path,
-    options: BagRunOptions,
-    detector_factory: DetectorFactory | None = None,
-    progress: bool = False,
-) -> BagRunSummary:
-    """Run detection (or localisation only) over a bag; see the module docstring.
-
-    Camera mode (the bag has an image topic and ``no_camera`` is off) needs
-    ``detector_factory``; without an image topic the run is localisation-only. Raises
-    :class:`~lcfusion.errors.BagError` for an unreadable bag or one with no LaserScan topic,
-    :class:`~lcfusion.errors.ConfigError` for bad options; per-message problems are warnings.
+    Raises:
+        ConfigError: a frame with an image but no ``parts.detectors``.
     """
     from tqdm import tqdm
 
     started = time.perf_counter()
-    with BagReader(bag_path) as reader:
-        selection = select_topics(
-            reader, options.scan_topic, options.image_topic, options.camera_info_topic
+    run = _Run(parts, options)
+    status = "failed"
+    bar = tqdm(
+        total=parts.frames.count(),
+        unit="msg",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    try:
+        status = run.drive(bar)
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        bar.close()
+        run.close()
+        summary = _summarise(run, status, started)
+        (run.out_dir / SUMMARY_FILE).write_text(
+            json.dumps(summary.as_dict(), indent=2) + "\n", encoding="utf-8"
         )
-        if selection.scan is None:
-            topics = [f"{t.name} ({t.msgtype})" for t in reader.topics()]
-            raise BagError(f"no sensor_msgs/LaserScan topic in {reader.path}; topics: {topics}")
-        camera_mode = selection.image is not None and not options.no_camera
-        if camera_mode and selection.camera_info is None and options.camera is None:
-            raise BagError(
-                f"{reader.path} has images on {selection.image} but no sensor_msgs/CameraInfo "
-                "topic; pass --camera CAMERA.yaml, --camera-info-topic or --no-camera"
-            )
-        if camera_mode and detector_factory is None:
-            raise ConfigError("detection over images needs a detector; use --no-camera")
-        outputs = _Outputs(Path(options.out_dir), options.resume)
-        run = _Run(selection, options, outputs, detector_factory)
-        topics = [selection.scan]
-        if camera_mode:
-            topics += [t for t in (selection.image, selection.camera_info) if t is not None]
-            topics += list(selection.tf)
-        start = None if options.start_s is None else reader.start_s + options.start_s
-        end = None if options.end_s is None else reader.start_s + options.end_s
-        status = "failed"
-        bar = tqdm(
-            total=reader.count(topics, start, end),
-            unit="msg",
-            file=sys.stderr,
-            disable=not progress,
-            dynamic_ncols=True,
-        )
-        try:
-            status = run.drive(reader.messages(topics, start, end), bar)
-        except KeyboardInterrupt:
-            status = "interrupted"
-            raise
-        finally:
-            bar.close()
-            outputs.close()
-            summary = _summarise(run, status, started, reader)
-            (outputs.dir / SUMMARY_FILE).write_text(
-                json.dumps(summary.as_dict(), indent=2) + "\n", encoding="utf-8"
-            )
     return summary

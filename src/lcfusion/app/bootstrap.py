@@ -1,27 +1,96 @@
-"""The composition root: builds classifiers, calibrations and pipelines from settings.
+"""The composition root: builds every part from settings and hands it to the services.
 
-Nothing else in lcfusion constructs a classifier or reads a calibration on its own; the
-CLI, the bag runner, the ROS node and the examples all come through here, so a change of
-default (model, backend, device) happens in one place.
+Classifiers, localisers, pipelines (and their rebuild for a new calibration), calibrations,
+sources, sinks, robot bases and clocks are constructed here and nowhere else in
+``lcfusion.app``: the services (the bag run, the demo, the ROS node, the missions) receive
+them, so tests hand them fakes, and a change of default (model, backend, device) happens in
+one place. The module holds one concern, composition, in sections per service.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import yaml
 
 from lcfusion.adapters.classifiers import BUILTIN_MODELS, load_classifier
 from lcfusion.adapters.classifiers.catalog import builtin_spec
 from lcfusion.adapters.formats.camera_info import load_camera_info
-from lcfusion.adapters.formats.extrinsic import load_extrinsic
-from lcfusion.app.config import DetectorConfig, ModelConfig
-from lcfusion.app.pipeline import DetectionPipeline
-from lcfusion.core.ports import Classifier
+from lcfusion.adapters.formats.extrinsic import load_extrinsic as read_extrinsic
+from lcfusion.adapters.formats.jsonl import JsonlDetectionSink, OpenMode, WarningLog
+from lcfusion.adapters.render.video import VideoWriter
+from lcfusion.adapters.ros import (
+    RosClock,
+    RosDetectionSink,
+    RosRobotBase,
+    RosSensorSource,
+    init_node,
+    lookup_extrinsic,
+    read_private_params,
+)
+from lcfusion.adapters.rosbag.frames import BagFrames
+from lcfusion.adapters.rosbag.info import bag_info, select_topics
+from lcfusion.adapters.rosbag.reader import BagReader
+from lcfusion.adapters.rosbag.recorder import FrameBagRecorder
+from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim, LaserSpec
+from lcfusion.adapters.sim.oracle import OracleDetector
+from lcfusion.adapters.sim.scenario import Scenario, load_scenario
+from lcfusion.adapters.sim.simulator import MujocoSimulator
+from lcfusion.adapters.sim.world2d_spec import World2DSpec
+from lcfusion.app import bag_run
+from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, DetectorFactory
+from lcfusion.app.config import (
+    DetectorConfig,
+    ModelConfig,
+    RosNodeConfig,
+    RosSettings,
+    load_node_config,
+)
+from lcfusion.app.demo import (
+    DemoOptions,
+    DemoParts,
+    DemoResult,
+    detector_config_for,
+    mission_config_for,
+    report_json,
+    run_scenario,
+    score_run,
+    write_report,
+)
+from lcfusion.app.pipeline import DetectionPipeline, LocalisationDetector
+from lcfusion.app.ros_node import LivePorts
+from lcfusion.core.ports import Classifier, FrameDetector
 from lcfusion.core.preprocessing import Preprocessing
-from lcfusion.core.types import CameraModel, Extrinsic
+from lcfusion.core.types import CameraModel, Extrinsic, Transform3D, UInt8Image
 from lcfusion.errors import ConfigError
 
-__all__ = ["build_classifier", "build_pipeline", "load_calibration", "model_preprocessing"]
+__all__ = [
+    "DetectorCache",
+    "build_classifier",
+    "build_oracle_2d",
+    "build_pipeline",
+    "build_ros_base",
+    "build_ros_detect",
+    "build_ros_navigate",
+    "build_ros_sink",
+    "build_ros_source",
+    "build_sim_2d",
+    "describe_bag",
+    "detect_bag",
+    "load_calibration",
+    "load_camera",
+    "load_extrinsic",
+    "model_preprocessing",
+    "resolve_ros_extrinsic",
+    "run_demo",
+    "start_ros_node",
+]
 
 
 def build_classifier(config: ModelConfig | None = None) -> Classifier:
@@ -67,6 +136,24 @@ def model_preprocessing(config: ModelConfig) -> Preprocessing | None:
     )
 
 
+def load_camera(path: str | Path) -> CameraModel:
+    """Read a ROS ``camera_info`` YAML.
+
+    Raises:
+        FormatError / CameraModelError: a missing or malformed file (named in the message).
+    """
+    return load_camera_info(path)
+
+
+def load_extrinsic(path: str | Path) -> Extrinsic:
+    """Read an extrinsic YAML (laser → camera).
+
+    Raises:
+        FormatError: a missing or malformed file (named in the message).
+    """
+    return read_extrinsic(path)
+
+
 def load_calibration(
     camera_path: str | Path, extrinsic_path: str | Path
 ) -> tuple[CameraModel, Extrinsic]:
@@ -75,7 +162,7 @@ def load_calibration(
     Raises:
         FormatError / CameraModelError: a missing or malformed file (named in the message).
     """
-    return load_camera_info(camera_path), load_extrinsic(extrinsic_path)
+    return load_camera(camera_path), load_extrinsic(extrinsic_path)
 
 
 def build_pipeline(
@@ -97,3 +184,366 @@ def build_pipeline(
     if classifier is None:
         classifier = build_classifier(config.model)
     return DetectionPipeline(classifier, camera, extrinsic, config.pipeline)
+
+
+class DetectorCache:
+    """The detector of a rig, rebuilt only when its calibration changes.
+
+    The one path to a pipeline for a new camera (a new ``camera_info``, a TF change): the bag
+    run and the ROS node ask :meth:`detector_for` with each frame's camera model and
+    extrinsic, and get the same :class:`DetectionPipeline` back until either changes (K,
+    distortion, size, distortion model, extrinsic matrix or convention). Every pipeline shares
+    one classifier, built from ``config.model`` on the first call (so a run that never sees a
+    calibrated image never loads a network), unless ``classifier`` is given.
+    """
+
+    def __init__(
+        self, config: DetectorConfig | None = None, classifier: Classifier | None = None
+    ) -> None:
+        self.config = config if config is not None else DetectorConfig()
+        self._classifier = classifier
+        self._pipeline: DetectionPipeline | None = None
+        self._key: tuple[object, ...] | None = None
+        self.builds = 0
+
+    def detector_for(self, camera: CameraModel, extrinsic: Extrinsic) -> DetectionPipeline:
+        """The pipeline for ``camera`` and ``extrinsic`` (the previous one if they are the same)."""
+        key = _calibration_key(camera, extrinsic)
+        if self._pipeline is None or key != self._key:
+            if self._classifier is None:
+                self._classifier = build_classifier(self.config.model)
+            self._pipeline = build_pipeline(camera, extrinsic, self.config, self._classifier)
+            self._key = key
+            self.builds += 1
+        return self._pipeline
+
+
+def _calibration_key(camera: CameraModel, extrinsic: Extrinsic) -> tuple[object, ...]:
+    return (
+        camera.K.tobytes(),
+        camera.distortion.tobytes(),
+        camera.distortion_model,
+        camera.width_px,
+        camera.height_px,
+        extrinsic.laser_to_camera.as_matrix().tobytes(),
+        extrinsic.convention,
+    )
+
+
+# --- bag runs ---------------------------------------------------------------------------------
+
+
+def describe_bag(bag_path: str | Path) -> dict[str, object]:
+    """What a bag holds (``lcfusion bag-info``): topics, counts, rates, span, topic choice.
+
+    Raises:
+        BagError: the bag cannot be read.
+    """
+    with BagReader(bag_path) as reader:
+        return bag_info(reader)
+
+
+def _has_index(document: dict[str, object]) -> bool:
+    return isinstance(document.get("index"), int)
+
+
+def detect_bag(
+    bag_path: str | Path,
+    options: BagRunOptions,
+    config: DetectorConfig | None = None,
+    classifier: Classifier | None = None,
+    detectors: DetectorFactory | None = None,
+    localiser: FrameDetector | None = None,
+    progress: bool = False,
+) -> BagRunSummary:
+    """Run the detector over a bag (``lcfusion detect-bag``): build the parts, then run them.
+
+    Opens the bag, selects its topics, opens ``detections.jsonl`` and ``warnings.jsonl`` in
+    ``options.out_dir`` (appending after the complete records with ``options.resume``) and
+    hands them with the bag's frames to :func:`lcfusion.app.bag_run.run_bag`.
+
+    Args:
+        bag_path: the bag file.
+        options: the ``detect-bag`` options.
+        config: detector settings for the camera pipeline (default :class:`DetectorConfig`).
+        classifier: an already built classifier (a fake in tests) instead of ``config.model``.
+        detectors: replaces the :class:`DetectorCache` (camera mode) entirely.
+        localiser: replaces the localisation-only detector (runs without a camera).
+        progress: show a progress bar on stderr.
+
+    Raises:
+        BagError: an unreadable bag, no LaserScan topic, images without camera_info.
+        ConfigError: bad options, or an output folder holding a run without ``resume``.
+    """
+    out = Path(options.out_dir)
+    with BagReader(bag_path) as reader:
+        selection = select_topics(
+            reader, options.scan_topic, options.image_topic, options.camera_info_topic
+        )
+        camera_mode = bag_run.camera_mode(reader, selection, options)
+        bag_run.check_out_dir(out, options.resume)
+        mode: OpenMode = "append" if options.resume else "replace"
+        sink = JsonlDetectionSink(out / bag_run.DETECTIONS_FILE, mode, check=_has_index)
+        warnings = WarningLog(out / bag_run.WARNINGS_FILE, mode)
+        frames = BagFrames(
+            reader,
+            selection,
+            camera_mode,
+            options.sync,
+            warnings.warn,
+            camera=options.camera,
+            extrinsic=options.extrinsic,
+            start_s=None if options.start_s is None else reader.start_s + options.start_s,
+            end_s=None if options.end_s is None else reader.start_s + options.end_s,
+        )
+        if detectors is None and camera_mode:
+            detectors = DetectorCache(config, classifier).detector_for
+        last = sink.last_kept
+        resume_after = -1 if last is None else int(last["index"])
+        parts = bag_run.BagRunParts(
+            frames=frames,
+            sink=sink,
+            warnings=warnings,
+            localiser=(
+                localiser
+                if localiser is not None
+                else LocalisationDetector(options.clustering, options.extrinsic)
+            ),
+            detectors=detectors,
+            resume_after_index=resume_after,
+            video=(
+                None
+                if options.video_fps is None
+                else VideoWriter(out / f"video_{resume_after + 1:06d}.mp4", options.video_fps)
+            ),
+        )
+        return bag_run.run_bag(parts, options, progress)
+
+
+# --- 2D simulation ----------------------------------------------------------------------------
+
+
+def build_sim_2d(spec: World2DSpec | None = None) -> Kinematic2DSim:
+    """The 2D kinematic simulator of ``spec`` (default: the thesis' proof-of-concept room).
+
+    The robot is ``spec``'s disc at its start pose, with the default laser (range-noise seed
+    0, so a run is deterministic).
+    """
+    spec = spec if spec is not None else World2DSpec()
+    return Kinematic2DSim(
+        spec.build(),
+        start=spec.start_pose(),
+        robot_radius_m=spec.robot_radius_m,
+        laser=LaserSpec(),
+        seed=0,
+    )
+
+
+def build_oracle_2d(sim: Kinematic2DSim) -> OracleDetector:
+    """The perfect detector of ``sim``'s labelled objects (navigate-2d's FrameDetector)."""
+    return OracleDetector(sim)
+
+
+# --- the simulated demo -----------------------------------------------------------------------
+
+
+def _sensor_mounts(scenario: Scenario, extrinsic: Extrinsic) -> list[Transform3D]:
+    """The laser → base_link and camera_optical → base_link edges of the simulated robot."""
+    laser = scenario.laser
+    laser_to_base = Transform3D(
+        np.eye(3), np.array([laser.x_m, 0.0, laser.height_m]), "laser", "base_link"
+    )
+    return [laser_to_base, laser_to_base.compose(extrinsic.laser_to_camera.inverse())]
+
+
+def _write_bag_sidecar(bag: Path, scenario: Scenario, config: DetectorConfig) -> None:
+    """Write ``<bag>.detector.yaml``: the demo's detector settings, for ``detect-bag``."""
+    data = config.model_dump(mode="json", exclude_none=True)
+    header = (
+        f"# Detector settings of the simulated run of scenario {scenario.name!r}:\n"
+        "# (the lcfusion.app.config.DetectorConfig schema)\n"
+    )
+    path = bag.with_name(bag.name + ".detector.yaml")
+    path.write_text(header + yaml.safe_dump(data, sort_keys=False))
+
+
+def run_demo(
+    options: DemoOptions,
+    classifier: Classifier | None = None,
+    on_frame: Callable[[UInt8Image], None] | None = None,
+) -> DemoResult:
+    """Run a scenario's mission in the simulator, score it and write its report.
+
+    Builds the parts — the scenario, :class:`MujocoSimulator` (sensor source, robot base and
+    clock at once), the pipeline with the real classifier (or ``classifier``), and the
+    recorders (``detections.jsonl``, ``camera.mp4``, the bag of ``options.bag_path`` with its
+    ``.detector.yaml`` sidecar) — then runs :func:`lcfusion.app.demo.run_scenario`, scores the
+    run (:func:`lcfusion.app.demo.score_run`) and writes the report
+    (:func:`lcfusion.app.demo.write_report`) when ``options.out_dir`` is set.
+
+    Args:
+        options: scenario, output folder, limits, recording.
+        classifier: the classifier to use (default: ``options.model``).
+        on_frame: called with every annotated camera frame (a live view).
+
+    Raises:
+        ScenarioError: the scenario is invalid.
+        SimulationError: MuJoCo or its renderer is unavailable.
+        ClassifierError: the classifier cannot be built.
+        ConfigError: ``options.seconds`` is not positive.
+    """
+    wall_start = time.perf_counter()
+    scenario = load_scenario(options.scenario)
+    if options.seconds is not None and not options.seconds > 0.0:
+        raise ConfigError(f"--seconds must be positive, got {options.seconds}")
+    mission_config = mission_config_for(scenario, options.seconds)
+    detector_config = detector_config_for(scenario, options.model)
+    if classifier is None:
+        model = detector_config.model.model_copy(update={"threads": options.threads})
+        classifier = build_classifier(model)
+    out = options.out_dir
+    with MujocoSimulator(scenario, duration_s=mission_config.timeout_s + 1.0) as sim:
+        camera = sim.camera_model
+        pipeline = build_pipeline(camera, sim.extrinsic, detector_config, classifier)
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+        parts = DemoParts(
+            scenario=scenario,
+            sim=sim,
+            pipeline=pipeline,
+            sink=None if out is None else JsonlDetectionSink(out / "detections.jsonl"),
+            video=(
+                VideoWriter(
+                    out / "camera.mp4",
+                    scenario.camera.rate_hz,
+                    (camera.width_px, camera.height_px),
+                )
+                if out is not None and options.video
+                else None
+            ),
+            bag=(
+                None
+                if options.bag_path is None
+                else FrameBagRecorder(options.bag_path, _sensor_mounts(scenario, sim.extrinsic))
+            ),
+            out_dir=out,
+        )
+        run = run_scenario(parts, mission_config, options.parallel, options.progress, on_frame)
+    if options.bag_path is not None:
+        _write_bag_sidecar(options.bag_path, scenario, detector_config)
+    score = score_run(scenario, run)
+    result = DemoResult(
+        report_json(run.mission, time.perf_counter() - wall_start), run, score, list(run.files)
+    )
+    if out is not None:
+        result.report["wall_seconds"] = time.perf_counter() - wall_start
+        result.files += write_report(out, scenario, result, options.video)
+    return result
+
+
+# --- the live ROS node ------------------------------------------------------------------------
+
+
+def start_ros_node(
+    name: str, params_path: str | Path | None, argv: Sequence[str] | None = None
+) -> RosNodeConfig:
+    """Register with the ROS master as ``name`` and load the settings: the defaults, the YAML
+    file at ``params_path`` (if any), then the node's private ``~`` parameters.
+
+    Raises:
+        RosError: rospy missing or no master reachable.
+        ConfigError: invalid settings.
+    """
+    init_node(name, argv)
+    return load_node_config(params_path, read_private_params())
+
+
+def build_ros_source(
+    settings: RosSettings,
+    mode: Literal["pairs", "scans"],
+    odom_timeout_s: float | None = None,
+) -> RosSensorSource:
+    """The live source over ``settings.topics`` (``init_node`` first; modes: see the class)."""
+    topics = settings.topics
+    return RosSensorSource(
+        topics.scan,
+        topics.odom,
+        topics.image,
+        topics.camera_info,
+        compressed=settings.compressed(),
+        sync=settings.sync_config(),
+        mode=mode,
+        odom_timeout_s=odom_timeout_s,
+        frame_timeout_s=settings.frame_timeout_s,
+        wait_timeout_s=settings.wait_timeout_s,
+    )
+
+
+def build_ros_sink(settings: RosSettings, laser_frame: str) -> RosDetectionSink:
+    """The live sink; markers in ``settings.laser_frame``, else in the scans' ``laser_frame``."""
+    topics = settings.topics
+    return RosDetectionSink(
+        topics.detections,
+        topics.markers,
+        topics.annotated_image,
+        settings.laser_frame or laser_frame,
+    )
+
+
+def build_ros_base(settings: RosSettings) -> RosRobotBase:
+    """The robot base publishing on ``settings.topics.cmd_vel`` (``init_node`` first)."""
+    return RosRobotBase(settings.topics.cmd_vel, settings.command_timeout_s)
+
+
+def resolve_ros_extrinsic(settings: RosSettings, laser_frame: str, camera_frame: str) -> Extrinsic:
+    """The extrinsic from ``settings.extrinsic_yaml`` when set, else from TF.
+
+    ``settings.laser_frame`` / ``settings.camera_frame`` override the frame names taken from
+    the messages (``laser_frame`` from the scan header, ``camera_frame`` from camera_info).
+
+    Raises:
+        FormatError: the YAML file is missing or malformed.
+        RosError: the TF transform is not available within ``settings.wait_timeout_s``.
+    """
+    if settings.extrinsic_yaml:
+        return load_extrinsic(settings.extrinsic_yaml)
+    return lookup_extrinsic(
+        settings.laser_frame or laser_frame,
+        settings.camera_frame or camera_frame,
+        settings.wait_timeout_s,
+    )
+
+
+def _live_ports(
+    config: RosNodeConfig, source: RosSensorSource, classifier: Classifier | None
+) -> LivePorts:
+    return LivePorts(
+        source=source,
+        detectors=DetectorCache(config.detector, classifier),
+        open_sink=functools.partial(build_ros_sink, config.ros),
+        resolve_extrinsic=functools.partial(resolve_ros_extrinsic, config.ros),
+    )
+
+
+def build_ros_detect(config: RosNodeConfig, classifier: Classifier | None = None) -> LivePorts:
+    """The ports of ``ros detect``: a pairs-mode source, the detector cache (``classifier``
+    replaces ``config.detector.model``), the sink and the extrinsic (``init_node`` first)."""
+    return _live_ports(config, build_ros_source(config.ros, "pairs"), classifier)
+
+
+def build_ros_navigate(
+    config: RosNodeConfig, classifier: Classifier | None = None
+) -> tuple[LivePorts, RosRobotBase, RosClock]:
+    """The ports of ``ros navigate``: a scans-mode source (odometry older than the watchdog's
+    ``odom_timeout_s`` counts as missing), the detector cache, sink and extrinsic, the robot
+    base and the ROS clock (``init_node`` first)."""
+    watchdog = config.navigation.controller.watchdog
+    source = build_ros_source(
+        config.ros, "scans", watchdog.odom_timeout_s if watchdog.enabled else None
+    )
+    try:
+        base = build_ros_base(config.ros)
+    except BaseException:
+        source.close()  # no subscriptions left behind when the base cannot be advertised
+        raise
+    return _live_ports(config, source, classifier), base, RosClock()

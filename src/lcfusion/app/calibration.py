@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcfusion.adapters.calibration_io import (
+from lcfusion.adapters.formats.calibration_files import (
     detect_boards_in_files,
     load_board_pairs,
     load_correspondences,

@@ -26,6 +26,24 @@ A detector settings file (every key optional; shown with its defaults)::
 
 :func:`load_config` reads any such model; other application settings (bag runs, missions)
 reuse it with their own pydantic schema.
+
+The live ROS node's settings (:class:`RosNodeConfig`; ``lcfusion ros detect|navigate
+--params``, or the node's private ROS parameters with the same layout) come, in increasing
+priority, from the defaults, a YAML file, the private ``~`` parameters and the command line::
+
+    ros:                         # RosSettings
+      topics: {scan: /scan, image: /camera/image_raw, camera_info: /camera/camera_info,
+               odom: /RosAria/pose, cmd_vel: /RosAria/cmd_vel}
+      slop_s: 0.05
+      extrinsic_yaml: ""         # empty: the laser→camera transform comes from TF
+    detector:                    # DetectorConfig
+      model: {name: efficientnet_lite0}
+      pipeline: {selection: closest, interest_labels: [], min_score: 0.0}
+    navigation:                  # NavigationSettings (``ros navigate`` only)
+      controller: {watchdog: {scan_timeout_s: 0.5}, limits: {max_linear_mps: 0.5}}
+      interest: {labels: [espresso], max_distance_m: 1.5, dwell_s: 10.0}
+      timeout_s: 300.0
+      out_dir: ""                # when set: stop captures (PNG) and trajectory.csv go here
 """
 
 from __future__ import annotations
@@ -37,16 +55,25 @@ from typing import Literal, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from lcfusion.app.mission import InterestConfig, MissionConfig
 from lcfusion.app.pipeline import PipelineConfig
-from lcfusion.errors import ConfigError
+from lcfusion.core.navigation import ControllerConfig
+from lcfusion.core.sync import SyncConfig
+from lcfusion.core.types import Pose2D
+from lcfusion.errors import ConfigError, describe_validation_error
 
 __all__ = [
     "DetectorConfig",
     "ModelConfig",
-    "describe_validation_error",
+    "NavigationSettings",
+    "RosNodeConfig",
+    "RosSettings",
+    "RosTopics",
     "detector_config_with_overrides",
     "load_config",
     "load_detector_config",
+    "load_node_config",
+    "merge_node_config",
     "parse_config",
 ]
 
@@ -90,16 +117,6 @@ class DetectorConfig(BaseModel):
 
     model: ModelConfig = ModelConfig()
     pipeline: PipelineConfig = PipelineConfig()
-
-
-def describe_validation_error(err: ValidationError) -> str:
-    """``field 'a.b': message (got value)`` for every problem pydantic found, joined by ``;``."""
-    parts = []
-    for item in err.errors():
-        where = ".".join(str(part) for part in item["loc"]) or "<root>"
-        got = f" (got {item['input']!r})" if "input" in item and item["type"] != "missing" else ""
-        parts.append(f"field '{where}': {item['msg']}{got}")
-    return "; ".join(parts)
 
 
 def parse_config(data: Mapping[str, object], schema: type[SchemaT], source: str) -> SchemaT:
@@ -164,3 +181,148 @@ def detector_config_with_overrides(
     data["model"].update({k: v for k, v in (model or {}).items() if v is not None})
     data["pipeline"].update({k: v for k, v in (pipeline or {}).items() if v is not None})
     return parse_config(data, DetectorConfig, source)
+
+
+# --- the live ROS node ------------------------------------------------------------------------
+
+
+class RosTopics(BaseModel):
+    """Topic names the node uses (defaults fit a Pioneer 3-DX with RosAria)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    scan: str = "/scan"
+    image: str = "/camera/image_raw"
+    camera_info: str = "/camera/camera_info"
+    odom: str = "/RosAria/pose"
+    cmd_vel: str = "/RosAria/cmd_vel"
+    detections: str = "~detections"
+    markers: str = "~markers"
+    annotated_image: str = "~image_annotated"
+
+
+class RosSettings(BaseModel):
+    """Everything ROS-specific the node needs.
+
+    Attributes:
+        topics: topic names.
+        image_transport: ``raw`` (``sensor_msgs/Image``) or ``compressed``
+            (``sensor_msgs/CompressedImage``); ``auto`` picks compressed when the image topic
+            ends in ``/compressed``.
+        slop_s: scan/image pairing tolerance, seconds (core sync).
+        image_offset_s: offset added to image stamps to bring them onto the scan clock, seconds.
+        max_delay_s: tolerated out-of-order arrival, seconds (core sync).
+        laser_frame: the laser's TF frame (``""``: the scan's ``header.frame_id``).
+        camera_frame: the camera optical TF frame (``""``: the camera_info ``header.frame_id``).
+        extrinsic_yaml: path of an extrinsic YAML; empty means look the transform up in TF.
+        wait_timeout_s: how long to wait for the first camera_info / TF transform, seconds.
+        frame_timeout_s: how long the source waits for a new scan before it hands back the
+            newest (stale) one, so the mission's watchdog can stop the robot, seconds.
+        command_timeout_s: the robot base publishes zero velocity when no command was sent
+            for this long, seconds (a second watchdog, in case the loop itself stalls).
+        annotate: publish the annotated image.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    topics: RosTopics = RosTopics()
+    image_transport: Literal["auto", "raw", "compressed"] = "auto"
+    slop_s: float = Field(0.05, gt=0.0)
+    image_offset_s: float = 0.0
+    max_delay_s: float = Field(0.0, ge=0.0)
+    laser_frame: str = ""
+    camera_frame: str = ""
+    extrinsic_yaml: str = ""
+    wait_timeout_s: float = Field(10.0, gt=0.0)
+    frame_timeout_s: float = Field(0.1, gt=0.0)
+    command_timeout_s: float = Field(0.5, gt=0.0)
+    annotate: bool = True
+
+    def sync_config(self) -> SyncConfig:
+        """The core synchroniser's configuration."""
+        return SyncConfig(
+            slop_s=self.slop_s, offset_s=self.image_offset_s, max_delay_s=self.max_delay_s
+        )
+
+    def compressed(self) -> bool:
+        """Whether the image topic carries ``sensor_msgs/CompressedImage``."""
+        if self.image_transport == "auto":
+            return self.topics.image.rstrip("/").endswith("/compressed")
+        return self.image_transport == "compressed"
+
+
+class NavigationSettings(BaseModel):
+    """The mission settings of ``ros navigate`` (the goal comes from the command line).
+
+    Attributes:
+        controller: navigation controller parameters (watchdog, limits, gains …).
+        interest: which detections stop the robot, and for how long.
+        timeout_s: give up after this long, seconds (ROS time).
+        out_dir: folder for stop captures (``stop_<n>.png``) and ``trajectory.csv``; empty:
+            write nothing (the captures are still published on ``~image_annotated``).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    controller: ControllerConfig = ControllerConfig()
+    interest: InterestConfig = InterestConfig()
+    timeout_s: float = Field(default=300.0, gt=0.0)
+    out_dir: str = ""
+
+    def mission(self, goal: Pose2D) -> MissionConfig:
+        """The mission to ``goal`` (world/odometry frame)."""
+        return MissionConfig(
+            goal=(goal.x_m, goal.y_m, goal.theta_rad),
+            controller=self.controller,
+            interest=self.interest,
+            timeout_s=self.timeout_s,
+        )
+
+
+class RosNodeConfig(BaseModel):
+    """All settings of the live node (see the module docstring for the layout)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    ros: RosSettings = RosSettings()
+    detector: DetectorConfig = DetectorConfig()
+    navigation: NavigationSettings = NavigationSettings()
+
+
+def _merge(base: Mapping[str, object], override: Mapping[str, object]) -> dict[str, object]:
+    """``base`` with ``override`` applied key for key, nested mappings merged recursively."""
+    merged = dict(base)
+    for key, value in override.items():
+        current = merged.get(key)
+        if isinstance(current, Mapping) and isinstance(value, Mapping):
+            merged[key] = _merge(current, value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def load_node_config(
+    path: str | Path | None, params: Mapping[str, object] | None = None
+) -> RosNodeConfig:
+    """Defaults, overridden by the YAML file at ``path`` (if any), overridden by ``params``
+    (the node's private ROS parameters, nested).
+
+    Raises:
+        ConfigError: unreadable YAML or an invalid setting (the message names its source).
+    """
+    config = load_config(path, RosNodeConfig) if path is not None else RosNodeConfig()
+    if not params:
+        return config
+    return merge_node_config(config, params, "the node's private ROS parameters")
+
+
+def merge_node_config(
+    config: RosNodeConfig, overrides: Mapping[str, object], source: str = "the command-line options"
+) -> RosNodeConfig:
+    """``config`` with the (nested, partial) ``overrides`` applied; ``source`` names them.
+
+    Raises:
+        ConfigError: an override is invalid (the message names ``source`` and the field).
+    """
+    merged = _merge(config.model_dump(mode="json"), overrides)
+    return parse_config(merged, RosNodeConfig, source)

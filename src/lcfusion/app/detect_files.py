@@ -8,8 +8,9 @@ What ``lcfusion detect`` does besides parsing and printing, reachable from Pytho
     outputs = write_detect_outputs(result, inputs, "out/detect")
 
 Outputs in the folder: ``detections.json`` (the frame record of
-:mod:`lcfusion.app.serialize`), ``annotated.png`` (boxes, label, probability, distance) and
-``topdown.png`` (the clustered scan from above, selected clusters circled).
+:mod:`lcfusion.adapters.formats.records`), ``annotated.png`` (boxes, label, probability,
+distance) and ``topdown.png`` (the clustered scan from above, selected clusters circled; both
+drawn by :mod:`lcfusion.adapters.render`).
 """
 
 from __future__ import annotations
@@ -18,10 +19,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lcfusion.adapters.formats.image import load_image_rgb, save_image_rgb
+from lcfusion.adapters.formats.records import frame_json
 from lcfusion.adapters.formats.scan_file import load_scan
-from lcfusion.adapters.render import annotate_detections, plot_scan_topdown
+from lcfusion.adapters.render import annotate_detections, draw_topdown
 from lcfusion.app.bootstrap import load_calibration
-from lcfusion.app.pipeline import FrameResult
+from lcfusion.core.frames import FrameResult
 from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, UInt8Image
 from lcfusion.errors import FormatError, ImageError
 
@@ -96,17 +98,19 @@ def write_detect_outputs(
     json_path = folder / DETECTIONS_FILE
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(result.to_json(indent=2) + "\n", encoding="utf-8")
+        json_path.write_text(frame_json(result, indent=2) + "\n", encoding="utf-8")
     except OSError as err:
         raise FormatError(f"cannot write {json_path}: {err.strerror}") from err
     annotated = save_image_rgb(
         annotate_detections(inputs.image, result.detections), folder / ANNOTATED_FILE
     )
-    topdown = plot_scan_topdown(
-        inputs.scan,
-        result.clusters,
+    topdown = save_image_rgb(
+        draw_topdown(
+            inputs.scan,
+            result.clusters,
+            selected=[c.label for c in result.selected],
+            detections=result.detections,
+        ),
         folder / TOPDOWN_FILE,
-        highlight=[c.label for c in result.selected],
-        detections=result.detections,
     )
     return DetectOutputs(json_path, annotated, topdown)

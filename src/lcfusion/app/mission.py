@@ -2,17 +2,22 @@
 
 The loop runs over the ports only (:class:`~lcfusion.core.ports.SensorSource`,
 :class:`~lcfusion.core.ports.RobotBase`, :class:`~lcfusion.core.ports.Clock`), so the same
-code drives the 2D simulator, the MuJoCo simulator, a bag replay or a real robot. Per step:
+code drives the 2D simulator, the MuJoCo simulator, a bag replay, a real robot and the BARN
+episodes. Per step:
 
-1. read a frame; stop the robot and end if the source has ended;
+1. read a frame; stop the robot and end if the source has ended, once the timeout has
+   passed (the frame read then still updates the final pose and the collision count), or if
+   the caller's end condition (``until``) names a reason for this frame;
 2. unless dwelling, ask the detector (if any) for detections; an object of interest (label in
    the configured set, score ≥ min, distance ≤ max, not one already visited) starts a stop:
    zero velocity, one capture through the callback, ``dwell_s`` of the mission's clock;
 3. otherwise the :class:`~lcfusion.core.navigation.NavigationController` computes the command;
 4. send it, log ``(t, x, y, θ, v, ω, mode)``, sleep one control period.
 
-The mission ends when the goal is reached (position and yaw), the source ends, or the
-timeout passes. It is deterministic for a deterministic source and clock.
+The mission ends when the goal is reached (position and yaw), the source ends, the end
+condition says so, or the timeout passes: steps start while less than ``timeout_s`` has
+passed, so a simulated mission ends at ``timeout_s`` exactly. It is deterministic for a
+deterministic source and clock.
 """
 
 from __future__ import annotations
@@ -22,10 +27,10 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from lcfusion.core.frames import SensorFrame
 from lcfusion.core.navigation import (
     ControllerConfig,
     Mode,
@@ -33,13 +38,12 @@ from lcfusion.core.navigation import (
     TrajectorySample,
 )
 from lcfusion.core.navigation.trajectory import TRAJECTORY_COLUMNS
-from lcfusion.core.ports import Clock, RobotBase, SensorSource
-from lcfusion.core.types import Pose2D, SensorFrame, Twist
+from lcfusion.core.ports import Clock, FrameDetector, RobotBase, SensorSource
+from lcfusion.core.types import Detection, Pose2D, Twist
 
 __all__ = [
     "CaptureCallback",
-    "DetectionLike",
-    "FrameDetector",
+    "EndCondition",
     "InterestConfig",
     "MissionConfig",
     "MissionResult",
@@ -50,40 +54,15 @@ __all__ = [
 
 #: The mode logged while the mission holds the robot at an object of interest.
 DWELL_MODE = "dwell"
-
-
-class DetectionLike(Protocol):
-    """What the mission needs of a detection (``lcfusion.core.types.Detection`` fits).
-
-    ``bearing_rad`` (laser frame) is read when present, to place the object in the world.
-    """
-
-    @property
-    def label(self) -> str:
-        """Class name."""
-        ...
-
-    @property
-    def score(self) -> float:
-        """Confidence (any scale the configured ``min_score`` uses)."""
-        ...
-
-    @property
-    def distance_m(self) -> float:
-        """Range to the object, metres."""
-        ...
-
-
-class FrameDetector(Protocol):
-    """Any callable ``frame -> detections`` (the detection pipeline, an oracle, a fake)."""
-
-    def __call__(self, frame: SensorFrame, /) -> Sequence[DetectionLike]:
-        """The detections in ``frame``."""
-        ...
+#: Slack of the timeout test, seconds: a simulator's clock sums sub-steps, so after
+#: ``timeout_s / period`` steps it may read a hair below ``timeout_s``.
+_TIME_SLACK_S = 1e-9
 
 
 #: ``capture(frame, detection, stop_index) -> image path or None``: saves the annotated image.
-CaptureCallback = Callable[[SensorFrame, DetectionLike, int], "str | None"]
+CaptureCallback = Callable[[SensorFrame, Detection, int], "str | None"]
+#: ``until(frame) -> reason or None``: a caller's end condition, judged on every frame read.
+EndCondition = Callable[[SensorFrame], "str | None"]
 
 
 class InterestConfig(BaseModel):
@@ -160,9 +139,10 @@ class MissionResult:
         goal_reached: the controller reported the goal reached (position and yaw).
         final_pose: the last odometry pose, or ``None``.
         stops: every stop at an object of interest.
-        collisions: contacts reported by the source (``extras["collisions"]``), or 0.
+        collisions: contacts reported by the source (``SensorFrame.collisions``), or 0.
         sim_seconds: mission clock time from start to end, seconds.
-        end_reason: ``"goal_reached"``, ``"timeout"`` or ``"source_ended"``.
+        end_reason: ``"goal_reached"``, ``"timeout"``, ``"source_ended"`` or the reason the
+            end condition returned.
         trajectory: one sample per step.
         stalls: stalls detected by the controller's progress checker.
     """
@@ -179,7 +159,7 @@ class MissionResult:
 
 @dataclass
 class _Dwell:
-    detection: DetectionLike
+    detection: Detection
     t_start: float
     pose: Pose2D | None
     image: str | None
@@ -197,9 +177,8 @@ class _Dwell:
         )
 
 
-def _object_position(pose: Pose2D, detection: DetectionLike) -> tuple[float, float]:
-    bearing = float(getattr(detection, "bearing_rad", 0.0))
-    heading = pose.theta_rad + bearing
+def _object_position(pose: Pose2D, detection: Detection) -> tuple[float, float]:
+    heading = pose.theta_rad + detection.bearing_rad
     return (
         pose.x_m + detection.distance_m * math.cos(heading),
         pose.y_m + detection.distance_m * math.sin(heading),
@@ -215,8 +194,8 @@ class _InterestMemory:
         self.last_stop_s: dict[str, float] = {}
 
     def pick(
-        self, detections: Sequence[DetectionLike], pose: Pose2D | None, now_s: float
-    ) -> DetectionLike | None:
+        self, detections: Sequence[Detection], pose: Pose2D | None, now_s: float
+    ) -> Detection | None:
         cfg = self.config
         for det in sorted(detections, key=lambda d: d.distance_m):
             if cfg.labels and det.label not in cfg.labels:
@@ -236,10 +215,19 @@ class _InterestMemory:
             return det
         return None
 
-    def remember(self, det: DetectionLike, pose: Pose2D | None, now_s: float) -> None:
+    def remember(self, det: Detection, pose: Pose2D | None, now_s: float) -> None:
         self.last_stop_s[det.label] = now_s
         if pose is not None:
             self.visited.append((det.label, *_object_position(pose, det)))
+
+
+def _end_reason(
+    frame: SensorFrame, elapsed_s: float, timeout_s: float, until: EndCondition | None
+) -> str | None:
+    """``"timeout"`` once ``timeout_s`` has passed, else what ``until`` says of ``frame``."""
+    if elapsed_s >= timeout_s - _TIME_SLACK_S:
+        return "timeout"
+    return until(frame) if until is not None else None
 
 
 def run_mission(
@@ -250,17 +238,21 @@ def run_mission(
     detector: FrameDetector | None = None,
     capture: CaptureCallback | None = None,
     on_step: Callable[[TrajectorySample], None] | None = None,
+    until: EndCondition | None = None,
 ) -> MissionResult:
     """Run the navigate-and-interact loop until the goal, the timeout, or the source's end.
 
     Args:
-        source: frames (scan + odometry pose; ``extras["collisions"]`` is read if present).
+        source: frames (scan + odometry pose; ``collisions`` is read if present).
         base: receives one command per step (and a final stop).
         clock: the mission's time; ``sleep`` advances a simulator.
         config: goal, controller, interest rule, timeout.
-        detector: optional ``frame -> detections``.
+        detector: optional :class:`~lcfusion.core.ports.FrameDetector`; its detections may stop
+            the robot.
         capture: optional callback that saves the annotated image at each stop.
         on_step: optional observer of every logged sample (progress bars).
+        until: optional end condition, asked of each frame read before the timeout: a
+            reason ends the mission with that ``end_reason``.
     """
     controller = NavigationController(config.controller)
     controller.set_goal(Pose2D(*config.goal))
@@ -270,21 +262,23 @@ def run_mission(
     dwell: _Dwell | None = None
     while True:
         now = clock.now()
-        frame = source.read() if now - start <= config.timeout_s else None
+        frame = source.read()
         if frame is None:
-            result.end_reason = "timeout" if now - start > config.timeout_s else "source_ended"
+            result.end_reason = "source_ended"
             break
         pose = frame.pose
         result.final_pose = pose if pose is not None else result.final_pose
-        collisions = frame.extras.get("collisions")
-        if isinstance(collisions, int):
-            result.collisions = collisions
+        result.collisions = frame.collisions if frame.collisions is not None else result.collisions
+        reason = _end_reason(frame, now - start, config.timeout_s, until)
+        if reason is not None:
+            result.end_reason = reason
+            break
         if dwell is not None and now - dwell.t_start >= config.interest.dwell_s:
             result.stops.append(dwell.record(now))
             dwell = None
             controller.pause()
         if dwell is None and detector is not None:
-            chosen = memory.pick(detector(frame), pose, now)
+            chosen = memory.pick(detector(frame).detections, pose, now)
             if chosen is not None:
                 memory.remember(chosen, pose, now)
                 base.send(Twist())

@@ -2,7 +2,9 @@
 
 The default world is the reference thesis' proof of concept: start at the origin, goal
 (5, 5.2, 15°), carton-box obstacles between, and an object of interest beside the way.
-Another world can be given as a YAML file (:class:`World2DSpec`). Outputs in ``out_dir``:
+Another world can be given as a YAML file
+(:class:`~lcfusion.adapters.sim.world2d_spec.World2DSpec`); ``lcfusion.app.bootstrap`` builds
+the simulator and the oracle detector of a world. Outputs in ``out_dir``:
 ``trajectory.csv``, ``path.png``, ``pose_vs_time.png``, ``velocity_vs_time.png``,
 ``stop_<k>.png`` (a top-down snapshot at each stop) and ``summary.json``.
 """
@@ -14,100 +16,33 @@ import math
 from pathlib import Path
 from typing import Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
-
-from lcfusion.adapters.render_nav import plot_mission, plot_paths
-from lcfusion.adapters.sim.kinematic2d import (
-    Kinematic2DSim,
-    LabelledObject,
-    LaserSpec,
-    OracleDetector,
-    World2D,
-)
+from lcfusion.adapters.render import plot_map, plot_mission
+from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim
+from lcfusion.adapters.sim.maps import world2d_map
 from lcfusion.app.mission import (
-    DetectionLike,
     InterestConfig,
     MissionConfig,
     MissionResult,
     run_mission,
     write_trajectory_csv,
 )
+from lcfusion.core.frames import SensorFrame
 from lcfusion.core.navigation import ControllerConfig
-from lcfusion.core.types import Pose2D, SensorFrame
-from lcfusion.errors import ConfigError
+from lcfusion.core.ports import FrameDetector
+from lcfusion.core.types import Detection, Pose2D
+from lcfusion.core.world_map import MapMarker
 
-__all__ = ["ObjectSpec", "World2DSpec", "load_world_spec", "run_navigate_2d"]
+__all__ = ["FIGURES", "run_navigate_2d"]
 
-
-class ObjectSpec(BaseModel):
-    """An object of interest: label, centre (metres) and radius (metres)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    label: str
-    x_m: float
-    y_m: float
-    radius_m: float = Field(default=0.2, gt=0.0)
-
-
-class World2DSpec(BaseModel):
-    """A 2D world file (YAML): a room, obstacles, objects of interest and the start pose.
-
-    Attributes:
-        room: ``[x_min, y_min, x_max, y_max]`` of the walls, metres, or ``None``.
-        boxes: ``[cx, cy, width, height, yaw_deg]`` each, metres and degrees.
-        circles: ``[x, y, radius]`` each, metres.
-        objects: objects of interest (also obstacles).
-        start: ``[x, y, theta_deg]`` of the robot, metres and degrees.
-        robot_radius_m: the robot's disc, metres (Pioneer 3-DX: 0.30).
-    """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    room: tuple[float, float, float, float] | None = (-1.5, -1.5, 6.5, 6.5)
-    boxes: tuple[tuple[float, float, float, float, float], ...] = (
-        (1.4, 1.6, 0.5, 0.5, 0.0),
-        (2.2, 3.6, 0.5, 0.5, 0.0),
-        (3.8, 3.7, 0.6, 0.4, 17.0),
-    )
-    circles: tuple[tuple[float, float, float], ...] = ()
-    objects: tuple[ObjectSpec, ...] = (ObjectSpec(label="carton", x_m=3.0, y_m=2.2),)
-    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    robot_radius_m: float = Field(default=0.30, gt=0.0)
-
-    def build(self) -> World2D:
-        """The :class:`World2D` this spec describes."""
-        boxes = [(cx, cy, w, h, math.radians(yaw)) for cx, cy, w, h, yaw in self.boxes]
-        objects = [LabelledObject(o.label, o.x_m, o.y_m, o.radius_m) for o in self.objects]
-        walls: list[tuple[float, float, float, float]] = []
-        if self.room is not None:
-            x0, y0, x1, y1 = self.room
-            walls = [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
-        return World2D.from_shapes(self.circles, boxes, walls, objects)
-
-    def start_pose(self) -> Pose2D:
-        """The start pose (radians)."""
-        x, y, theta_deg = self.start
-        return Pose2D(x, y, math.radians(theta_deg))
-
-
-def load_world_spec(path: Path) -> World2DSpec:
-    """Read and validate a world YAML file; errors name the file and the field."""
-    try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"cannot read world file {path}: {err}") from err
-    try:
-        return World2DSpec.model_validate(raw if raw is not None else {})
-    except ValidationError as err:
-        raise ConfigError(f"invalid world file {path}: {err}") from err
+#: The mission's figures: map, pose and velocity (their names are in the README and docs).
+FIGURES = ("path.png", "pose_vs_time.png", "velocity_vs_time.png")
 
 
 def run_navigate_2d(
     out_dir: Path,
+    sim: Kinematic2DSim,
+    detector: FrameDetector,
     goal: tuple[float, float, float] = (5.0, 5.2, math.radians(15.0)),
-    spec: World2DSpec | None = None,
     controller: Literal["lcfusion", "thesis"] = "lcfusion",
     interest: InterestConfig | None = None,
     timeout_s: float = 300.0,
@@ -116,25 +51,23 @@ def run_navigate_2d(
 
     Args:
         out_dir: output folder (created).
+        sim: the simulator (source, base and clock), at its start pose; its world and robot
+            radius are the mission's.
+        detector: what finds the objects of interest (the simulator's oracle).
         goal: ``(x_m, y_m, theta_rad)`` in the world frame.
-        spec: the world; the thesis' proof of concept by default.
         controller: ``"lcfusion"`` (default) or ``"thesis"``.
         interest: the stop rule; by default every label, score ≥ 0.5, within 1.5 m, 10 s.
         timeout_s: mission time limit, seconds of simulated time.
     """
-    spec = spec if spec is not None else World2DSpec()
-    world = spec.build()
-    start = spec.start_pose()
-    sim = Kinematic2DSim(
-        world, start=start, robot_radius_m=spec.robot_radius_m, laser=LaserSpec(), seed=0
-    )
+    world = world2d_map(sim.world)
+    start = sim.pose
     base = ControllerConfig() if controller == "lcfusion" else ControllerConfig.thesis()
     config = MissionConfig(
         goal=goal,
         controller=base.model_copy(
             update={
                 "potential": base.potential.model_copy(
-                    update={"robot_radius_m": spec.robot_radius_m}
+                    update={"robot_radius_m": sim.robot_radius_m}
                 )
             }
         ),
@@ -143,27 +76,33 @@ def run_navigate_2d(
     )
     out_dir.mkdir(parents=True, exist_ok=True)
     goal_pose = Pose2D(*goal)
-    log: list[Pose2D] = []
 
-    def capture(frame: SensorFrame, detection: DetectionLike, index: int) -> str:
+    def capture(frame: SensorFrame, detection: Detection, index: int) -> str:
         pose = frame.pose if frame.pose is not None else sim.pose
-        path = plot_paths(
+        path = plot_map(
             out_dir / f"stop_{index}.png",
             world,
             {},
             start,
             goal_pose,
-            stops=[pose],
+            stops=[MapMarker(pose.x_m, pose.y_m, detection.label)],
             title=f"stop {index}: {detection.label} ({detection.score:.2f}) at "
             f"{detection.distance_m:.2f} m",
-            robot_radius_m=None,
         )
-        log.append(pose)
         return str(path)
 
-    result = run_mission(sim, sim, sim, config, detector=OracleDetector(sim), capture=capture)
+    result = run_mission(sim, sim, sim, config, detector=detector, capture=capture)
     write_trajectory_csv(out_dir / "trajectory.csv", result.trajectory)
-    plot_mission(out_dir, world, result.trajectory, start, goal_pose, log)
+    plot_mission(
+        out_dir,
+        FIGURES,
+        world,
+        result.trajectory,
+        start,
+        goal_pose,
+        stops=result.stops,
+        title="Path",
+    )
     final = result.final_pose
     summary = {
         "goal_reached": result.goal_reached,

@@ -21,21 +21,22 @@ changed inside the unchanged boxes (lighting, a person passing behind) during at
 Every stage is timed (milliseconds, :func:`time.perf_counter`); ``timing_ms`` holds the keys
 ``localise``, ``select``, ``proposals``, ``crop``, ``classify``, ``vote`` and ``total``, so
 the overhead outside the network is ``total − classify``.
+
+One concern, the detection pipeline (and its localisation-only variant), so the module is
+longer than most.
 """
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from lcfusion.app.localisation import localiser_for
-from lcfusion.app.serialize import frame_record
 from lcfusion.core.clustering import ClusteringConfig, SelectionMode, select_clusters
+from lcfusion.core.frames import FrameResult, SensorFrame
 from lcfusion.core.ports import Classifier
 from lcfusion.core.preprocessing import crop_boxes
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
@@ -48,6 +49,7 @@ from lcfusion.core.types import (
     LaserScan,
     Prediction,
     UInt8Image,
+    rgb_image,
 )
 from lcfusion.core.voting import VotingScheme, vote
 from lcfusion.errors import ClassifierError, ConfigError, ImageError
@@ -55,12 +57,12 @@ from lcfusion.errors import ClassifierError, ConfigError, ImageError
 __all__ = [
     "TIMING_STAGES",
     "DetectionPipeline",
-    "FrameResult",
+    "LocalisationDetector",
     "PipelineConfig",
     "ReuseConfig",
 ]
 
-#: The keys of :attr:`FrameResult.timing_ms`, in pipeline order.
+#: The keys of :attr:`~lcfusion.core.frames.FrameResult.timing_ms`, in pipeline order.
 TIMING_STAGES: tuple[str, ...] = (
     "localise",
     "select",
@@ -121,40 +123,6 @@ class PipelineConfig(BaseModel):
     min_score: float = Field(default=0.0, ge=0.0)
     scan_z_m: float = 0.0
     reuse: ReuseConfig = ReuseConfig()
-
-
-@dataclass(frozen=True, eq=False)
-class FrameResult:
-    """What the pipeline found in one frame.
-
-    Attributes:
-        stamp_s: the scan's stamp, seconds.
-        clusters: every cluster of the scan, nearest first (laser frame).
-        selected: the clusters that went on to recognition (a subset of ``clusters``).
-        detections: the kept detections, in the order of ``selected``.
-        timing_ms: milliseconds per stage (see :data:`TIMING_STAGES`).
-        n_forward_passes: classifier calls made for this frame (0 or 1).
-        n_reused: selected clusters whose predictions came from the reuse cache.
-    """
-
-    stamp_s: float
-    clusters: list[Cluster]
-    selected: list[Cluster]
-    detections: list[Detection]
-    timing_ms: dict[str, float] = field(default_factory=dict)
-    n_forward_passes: int = 0
-    n_reused: int = 0
-
-    def to_dict(self) -> dict[str, object]:
-        """The JSON-ready record: ``{"stamp", "clusters", "detections", "timing_ms"}``.
-
-        See :func:`lcfusion.app.serialize.frame_record` for the schema.
-        """
-        return frame_record(self.stamp_s, self.clusters, self.detections, self.timing_ms)
-
-    def to_json(self, indent: int | None = None) -> str:
-        """:meth:`to_dict` as JSON text (strict JSON: no NaN or infinity)."""
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
 
 class _Stopwatch:
@@ -254,13 +222,7 @@ class DetectionPipeline:
 
     def check_image(self, image: UInt8Image) -> None:
         """Raise :class:`ImageError` unless ``image`` is uint8 RGB of the camera's size."""
-        array = np.asarray(image)
-        if array.dtype != np.uint8 or array.ndim != 3 or array.shape[2] != 3:
-            raise ImageError(
-                f"image must be a uint8 H×W×3 RGB array, got dtype {array.dtype} and shape "
-                f"{array.shape}"
-            )
-        height, width = array.shape[:2]
+        height, width = rgb_image(image, "image").shape[:2]
         if (width, height) != (self._camera.width_px, self._camera.height_px):
             raise ImageError(
                 f"image is {width}x{height} px but the camera model is "
@@ -390,9 +352,9 @@ class DetectionPipeline:
             self._previous = cache
         return predictions
 
-    def __call__(self, scan: LaserScan, image: UInt8Image | None) -> FrameResult:
-        """Same as :meth:`detect`."""
-        return self.detect(scan, image)
+    def __call__(self, frame: SensorFrame, /) -> FrameResult:
+        """:meth:`detect` on the frame's scan and image (the ``FrameDetector`` port)."""
+        return self.detect(frame.scan, frame.image)
 
     def _vote_all(
         self,
@@ -428,3 +390,34 @@ class DetectionPipeline:
                 )
             )
         return detections
+
+
+class LocalisationDetector:
+    """Localisation only: the DBSCAN clusters of a frame's scan, no recognition.
+
+    The :class:`~lcfusion.core.ports.FrameDetector` of runs without a camera (a bag without
+    images, ``detect-bag --no-camera``); no classifier is loaded.
+
+    Args:
+        config: the clustering settings.
+        extrinsic: the laser→camera extrinsic; with ``camera`` it only adds pixel spans.
+        camera: the camera model, or ``None``.
+    """
+
+    def __init__(
+        self,
+        config: ClusteringConfig | None = None,
+        extrinsic: Extrinsic | None = None,
+        camera: CameraModel | None = None,
+    ) -> None:
+        self.config = config if config is not None else ClusteringConfig()
+        self.extrinsic = extrinsic
+        self.camera = camera
+        self._localise = localiser_for(self.config.engine)
+
+    def __call__(self, frame: SensorFrame, /) -> FrameResult:
+        """Cluster the frame's scan (its image is not used); timed as ``localise``."""
+        start = time.perf_counter()
+        clusters = self._localise(frame.scan, self.extrinsic, self.camera, self.config)
+        elapsed_ms = (time.perf_counter() - start) * 1e3
+        return FrameResult(frame.scan.stamp_s, clusters, timing_ms={"localise": elapsed_ms})

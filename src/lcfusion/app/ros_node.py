@@ -1,34 +1,19 @@
-"""The live ROS 1 node: wiring of the ROS adapter, the detection pipeline and the mission.
+"""The live ROS 1 node's services: detection on every synchronised pair, and the mission.
 
 ``lcfusion ros detect`` and ``lcfusion ros navigate`` come here; so can a user's own script.
-Settings come, in increasing priority, from the defaults, a YAML file (``--params``), and the
-node's private ROS parameters (``~ros/slop_s``, ``~detector/pipeline/min_score`` …, e.g. set
-by ``<rosparam>`` in a launch file). The YAML file and the parameter tree have the layout of
-:class:`RosNodeConfig`::
+The services receive their ports (:class:`LivePorts`, a robot base and a clock), which
+:mod:`lcfusion.app.bootstrap` (``build_ros_detect``, ``build_ros_navigate``) builds over ROS
+topics and tests build from fakes. Settings: :class:`lcfusion.app.config.RosNodeConfig`.
 
-    ros:                         # lcfusion.adapters.ros1.RosSettings
-      topics: {scan: /scan, image: /camera/image_raw, camera_info: /camera/camera_info,
-               odom: /RosAria/pose, cmd_vel: /RosAria/cmd_vel}
-      slop_s: 0.05
-      extrinsic_yaml: ""         # empty: the laser→camera transform comes from TF
-    detector:                    # lcfusion.app.config.DetectorConfig
-      model: {name: efficientnet_lite0}
-      pipeline: {selection: closest, interest_labels: [], min_score: 0.0}
-    navigation:                  # NavigationSettings (``ros navigate`` only)
-      controller: {watchdog: {scan_timeout_s: 0.5}, limits: {max_linear_mps: 0.5}}
-      interest: {labels: [espresso], max_distance_m: 1.5, dwell_s: 10.0}
-      timeout_s: 300.0
-      out_dir: ""                # when set: stop captures (PNG) and trajectory.csv go here
-
-In mission mode the node runs :func:`lcfusion.app.mission.run_mission` unchanged over the ROS
+In mission mode the node runs :func:`lcfusion.app.mission.run_mission` unchanged over the live
 ports: every scan drives the controller (its watchdog stops the robot when scans or odometry
-go stale), the newest synchronised scan/image pair goes through the detector, and the last
-command published is always zero velocity (goal reached, timeout, SIGINT or SIGTERM).
+go stale), the newest synchronised scan/image pair riding along with a scan
+(:attr:`SensorFrame.paired`) goes through the detector, and the last command sent is always
+zero velocity (goal reached, timeout, SIGINT or SIGTERM).
 """
 
 from __future__ import annotations
 
-import math
 import signal
 import threading
 import time
@@ -36,146 +21,114 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
+from typing import Protocol
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
-
-from lcfusion.adapters.ros1 import (
-    RosClock,
-    RosDetectionSink,
-    RosRobotBase,
-    RosSensorSource,
-    RosSettings,
-    init_node,
-    read_private_params,
-    resolve_extrinsic,
-)
-from lcfusion.app.bootstrap import build_pipeline
-from lcfusion.app.config import DetectorConfig, load_config, parse_config
-from lcfusion.app.mission import (
-    InterestConfig,
-    MissionConfig,
-    MissionResult,
-    run_mission,
-    write_trajectory_csv,
-)
-from lcfusion.app.pipeline import DetectionPipeline, FrameResult
-from lcfusion.core.navigation import ControllerConfig
-from lcfusion.core.ports import Classifier
-from lcfusion.core.types import (
-    CameraModel,
-    Detection,
-    Pose2D,
-    SensorFrame,
-    UInt8Image,
-)
+from lcfusion.adapters.formats.image import save_image_rgb
+from lcfusion.adapters.render import annotate_detections
+from lcfusion.app.config import NavigationSettings
+from lcfusion.app.mission import CaptureCallback, MissionResult, run_mission, write_trajectory_csv
+from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
+from lcfusion.core.ports import Clock, DetectionSink, FrameDetector, RobotBase, SensorSource
+from lcfusion.core.sync import SyncReport
+from lcfusion.core.types import CameraModel, Detection, Extrinsic, Pose2D, UInt8Image
 from lcfusion.errors import ImageError
 
 __all__ = [
+    "AnnotatedImageSink",
     "DetectRunSummary",
-    "NavigationSettings",
-    "RosNodeConfig",
+    "DetectorProvider",
+    "LivePorts",
+    "LiveSource",
+    "StoppableBase",
     "install_stop_handlers",
-    "load_node_config",
-    "merge_settings",
     "run_detect",
     "run_navigate",
-    "start_node",
 ]
 
 
-class NavigationSettings(BaseModel):
-    """The mission settings of ``ros navigate`` (the goal comes from the command line).
+class LiveSource(SensorSource, Protocol):
+    """A live sensor source (:class:`~lcfusion.adapters.ros.source.RosSensorSource`)."""
+
+    @property
+    def sync_report(self) -> SyncReport:
+        """The synchroniser's counts."""
+        ...
+
+    @property
+    def frames_skipped(self) -> int:
+        """Pairs passed over because the consumer was busy with an older one."""
+        ...
+
+    @property
+    def errors(self) -> Mapping[str, int]:
+        """Dropped messages by error class name."""
+        ...
+
+    def wait_for_camera(self, timeout_s: float | None = None) -> CameraModel | None:
+        """The first camera model, or ``None`` when a stop ends the wait."""
+        ...
+
+    def request_stop(self) -> None:
+        """Make :meth:`read` return ``None`` soon; safe in a signal handler."""
+        ...
+
+    def close(self) -> None:
+        """Release the source."""
+        ...
+
+
+class AnnotatedImageSink(DetectionSink, Protocol):
+    """A detection sink that also publishes annotated images (the ROS sink)."""
+
+    def wants_image(self) -> bool:
+        """Whether an annotated image would be seen (drawing it is not free)."""
+        ...
+
+    def publish_image(self, rgb: UInt8Image, stamp_s: float, frame_id: str) -> None:
+        """Publish an RGB image (H×W×3 uint8) stamped ``stamp_s`` in ``frame_id``."""
+        ...
+
+
+class DetectorProvider(Protocol):
+    """The detector for a calibration (:class:`lcfusion.app.bootstrap.DetectorCache`)."""
+
+    def detector_for(self, camera: CameraModel, extrinsic: Extrinsic) -> FrameDetector:
+        """A detector for ``camera`` and ``extrinsic`` (rebuilt only when they change)."""
+        ...
+
+
+class StoppableBase(RobotBase, Protocol):
+    """A robot base whose last command can be made final (zero velocity)."""
+
+    def stop(self) -> None:
+        """Send zero velocity and refuse any later command."""
+        ...
+
+
+@dataclass(frozen=True)
+class LivePorts:
+    """What the live services run on.
 
     Attributes:
-        controller: navigation controller parameters (watchdog, limits, gains …).
-        interest: which detections stop the robot, and for how long.
-        timeout_s: give up after this long, seconds (ROS time).
-        out_dir: folder for stop captures (``stop_<n>.png``) and ``trajectory.csv``; empty:
-            write nothing (the captures are still published on ``~image_annotated``).
+        source: the live frames.
+        detectors: the detector for each frame's calibration.
+        open_sink: ``open_sink(laser_frame)`` opens the sink for records, markers in the
+            frame of the scans (``laser_frame``, the first scan's ``header.frame_id``).
+        resolve_extrinsic: ``resolve_extrinsic(laser_frame, camera_frame)``: the laser→camera
+            extrinsic for the frames of the first scan and the first ``camera_info``.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    controller: ControllerConfig = ControllerConfig()
-    interest: InterestConfig = InterestConfig()
-    timeout_s: float = Field(default=300.0, gt=0.0)
-    out_dir: str = ""
-
-    def mission(self, goal: Pose2D) -> MissionConfig:
-        """The mission to ``goal`` (world/odometry frame)."""
-        return MissionConfig(
-            goal=(goal.x_m, goal.y_m, goal.theta_rad),
-            controller=self.controller,
-            interest=self.interest,
-            timeout_s=self.timeout_s,
-        )
-
-
-class RosNodeConfig(BaseModel):
-    """All settings of the live node (see the module docstring for the layout)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    ros: RosSettings = RosSettings()
-    detector: DetectorConfig = DetectorConfig()
-    navigation: NavigationSettings = NavigationSettings()
-
-
-def _merge(base: Mapping[str, object], override: Mapping[str, object]) -> dict[str, object]:
-    merged = dict(base)
-    for key, value in override.items():
-        current = merged.get(key)
-        if isinstance(current, Mapping) and isinstance(value, Mapping):
-            merged[key] = _merge(current, value)
-        else:
-            merged[key] = value
-    return merged
-
-
-def load_node_config(
-    path: str | Path | None, params: Mapping[str, object] | None = None
-) -> RosNodeConfig:
-    """Defaults, overridden by the YAML file at ``path`` (if any), overridden by ``params``.
-
-    Raises:
-        ConfigError: unreadable YAML or an invalid setting (the message names its source).
-    """
-    config = load_config(path, RosNodeConfig) if path is not None else RosNodeConfig()
-    if not params:
-        return config
-    merged = _merge(config.model_dump(mode="json"), params)
-    return parse_config(merged, RosNodeConfig, "the node's private ROS parameters")
-
-
-def merge_settings(config: RosNodeConfig, overrides: Mapping[str, object]) -> RosNodeConfig:
-    """``config`` with the (nested, partial) ``overrides`` applied, e.g. command-line flags.
-
-    Raises:
-        ConfigError: an override is invalid.
-    """
-    merged = _merge(config.model_dump(mode="json"), overrides)
-    return parse_config(merged, RosNodeConfig, "the command-line options")
-
-
-def start_node(
-    name: str, params_path: str | Path | None, argv: Sequence[str] | None = None
-) -> RosNodeConfig:
-    """Register with the ROS master as ``name`` and load the settings (file, then ``~`` params).
-
-    Raises:
-        RosError: rospy missing or no master reachable.
-        ConfigError: invalid settings.
-    """
-    init_node(name, argv)
-    return load_node_config(params_path, read_private_params())
+    source: LiveSource
+    detectors: DetectorProvider
+    open_sink: Callable[[str], AnnotatedImageSink]
+    resolve_extrinsic: Callable[[str, str], Extrinsic]
 
 
 def install_stop_handlers(stop: Callable[[], None]) -> None:
     """Call ``stop`` on SIGINT and SIGTERM (main thread only; a no-op elsewhere).
 
     ``stop`` runs inside the signal handler, so it must not take locks: it should only set
-    flags (:meth:`RosSensorSource.request_stop` does).
+    flags (:meth:`LiveSource.request_stop` does).
     """
     if threading.current_thread() is not threading.main_thread():
         return
@@ -194,8 +147,8 @@ class DetectRunSummary:
     Attributes:
         frames: scan/image pairs processed.
         detections: detections published, all frames together.
-        latency_ms: per frame, milliseconds from the scan's arrival to the publication of its
-            detections (includes the wait for the partner image).
+        latency_ms: per frame whose arrival is known, milliseconds from the scan's arrival
+            to its record (includes the wait for the partner image).
         sync: the synchroniser's report (``SyncReport.as_dict``).
         frames_skipped: pairs passed over because the pipeline was still busy with an older
             one (the node always takes the newest pair).
@@ -210,83 +163,71 @@ class DetectRunSummary:
     errors: dict[str, int] = field(default_factory=dict)
 
 
-def _same_camera(a: CameraModel, b: CameraModel) -> bool:
-    return (
-        (a.width_px, a.height_px) == (b.width_px, b.height_px)
-        and np.array_equal(a.K, b.K)
-        and np.array_equal(a.distortion, b.distortion)
+def _detect(
+    frame: SensorFrame,
+    detectors: DetectorProvider,
+    extrinsic: Extrinsic,
+    errors: dict[str, int] | None = None,
+) -> FrameRecord | None:
+    """The record of a frame with an image, or ``None`` (no image, or the image rejected:
+    counted in ``errors`` when given)."""
+    if frame.image is None or frame.camera is None:
+        return None
+    try:
+        result = detectors.detector_for(frame.camera, extrinsic)(frame)
+    except ImageError as err:
+        if errors is not None:
+            errors[type(err).__name__] = errors.get(type(err).__name__, 0) + 1
+        return None
+    latency_ms = None if frame.arrival_s is None else (time.time() - frame.arrival_s) * 1e3
+    return FrameRecord(
+        result, image_stamp_s=frame.image_stamp_s, pose=frame.pose, latency_ms=latency_ms
     )
 
 
-def _annotate_detections(frame: SensorFrame, detections: Sequence[Detection]) -> UInt8Image:
-    """The frame's image with ``detections`` drawn on it (boxes, label, probability, range)."""
-    from lcfusion.adapters.render import annotate_detections
+def _publish_annotated(
+    sink: AnnotatedImageSink, frame: SensorFrame, detections: Sequence[Detection]
+) -> UInt8Image | None:
+    """Draw ``detections`` on the frame's image and publish it; the picture, or ``None``."""
+    if frame.image is None or frame.camera is None:
+        return None
+    image = annotate_detections(frame.image, detections)
+    sink.publish_image(image, frame.stamp_s, frame.camera.frame_id)
+    return image
 
-    assert frame.image is not None
-    return annotate_detections(frame.image, detections)
 
+def run_detect(ports: LivePorts, annotate: bool = True) -> DetectRunSummary:
+    """Detect on every synchronised scan/image pair until the source ends; publish each record.
 
-def run_detect(
-    config: RosNodeConfig,
-    classifier: Classifier | None = None,
-    on_result: Callable[[FrameResult, dict[str, object]], None] | None = None,
-) -> DetectRunSummary:
-    """Detect on every synchronised scan/image pair until shutdown; publish each record.
-
-    Waits for ``camera_info`` and the first pair, resolves the extrinsic (YAML or TF), builds
-    the pipeline (``classifier`` overrides ``config.detector.model``), then for each pair
-    publishes the frame record (the ``detect --json`` detections plus ``stamp``,
-    ``image_stamp``, ``clusters``, ``timing_ms`` and ``latency_ms``) as JSON and RViz
-    markers, and the annotated image when enabled. Returns when SIGINT/SIGTERM arrives or
-    ROS shuts down. ``init_node`` (:func:`start_node`) must have been called.
+    Waits for the first camera model and pair, resolves the extrinsic for their frames, opens
+    the sink, then writes one :class:`FrameRecord` per pair (with the image stamp, the pose
+    and the latency) and, with ``annotate`` and a subscriber, the annotated image. Returns
+    when SIGINT/SIGTERM arrives or the source ends; the source and the sink are closed.
 
     Raises:
-        RosError: no camera_info or TF transform within ``config.ros.wait_timeout_s``.
+        RosError: no camera_info or extrinsic within the source's wait.
     """
-    settings = config.ros
-    source = RosSensorSource(settings, mode="pairs", with_image=True)
+    source = ports.source
     install_stop_handlers(source.request_stop)
     summary = DetectRunSummary()
-    sink: RosDetectionSink | None = None
+    sink: AnnotatedImageSink | None = None
     try:
         camera = source.wait_for_camera()
         frame = source.read() if camera is not None else None
         if camera is None or frame is None:
             return summary
-        sink = RosDetectionSink(settings, marker_frame=settings.laser_frame or frame.scan.frame_id)
-        extrinsic = resolve_extrinsic(settings, frame.scan.frame_id, camera.frame_id)
-        pipeline = build_pipeline(camera, extrinsic, config.detector, classifier)
+        extrinsic = ports.resolve_extrinsic(frame.scan.frame_id, camera.frame_id)
+        sink = ports.open_sink(frame.scan.frame_id)
         while frame is not None:
-            latest_camera = source.camera
-            if latest_camera is not None and not _same_camera(latest_camera, pipeline.camera):
-                pipeline = DetectionPipeline(
-                    pipeline.classifier, latest_camera, extrinsic, pipeline.config
-                )
-            try:
-                result = pipeline.detect(frame.scan, frame.image)
-            except ImageError as err:
-                summary.errors[type(err).__name__] = summary.errors.get(type(err).__name__, 0) + 1
-                frame = source.read()
-                continue
-            record = result.to_dict()
-            record["image_stamp"] = frame.image_stamp_s
-            arrival = frame.extras.get("arrival_s")
-            latency_ms = (
-                (time.time() - float(arrival)) * 1e3 if isinstance(arrival, float) else math.nan
-            )
-            record["latency_ms"] = latency_ms
-            sink.write(record)
-            if settings.annotate and frame.image is not None and sink.wants_image():
-                sink.publish_image(
-                    _annotate_detections(frame, result.detections),
-                    frame.stamp_s,
-                    pipeline.camera.frame_id,
-                )
-            summary.frames += 1
-            summary.detections += len(result.detections)
-            summary.latency_ms.append(latency_ms)
-            if on_result is not None:
-                on_result(result, record)
+            record = _detect(frame, ports.detectors, extrinsic, summary.errors)
+            if record is not None:
+                sink.write(record)
+                if annotate and sink.wants_image():
+                    _publish_annotated(sink, frame, record.result.detections)
+                summary.frames += 1
+                summary.detections += len(record.result.detections)
+                if record.latency_ms is not None:
+                    summary.latency_ms.append(record.latency_ms)
             frame = source.read()
     finally:
         summary.sync = source.sync_report.as_dict()
@@ -299,83 +240,75 @@ def run_detect(
     return summary
 
 
-class _MissionDetector:
-    """The mission's ``frame -> detections``: the pipeline on the pair riding with the frame.
+class _PairDetector:
+    """The mission's detector: the pair riding along with a scan frame, each pair once.
 
-    In ``scans`` mode a frame carries, in ``extras["pair"]``, the newest synchronised
-    scan/image pair not yet seen; each such pair is detected once and its record published,
-    so ``~detections`` works in mission mode too. Frames without a new pair give ``[]``; a
-    pair that the pipeline rejects (an image whose size disagrees with camera_info) too.
-    A new camera_info (other K, D or size) rebuilds the pipeline.
+    A frame's :attr:`~SensorFrame.paired` is the newest synchronised scan/image pair not yet
+    delivered; its record is written to the sink (so ``~detections`` works in mission mode
+    too). Frames without a new pair, and pairs whose image is rejected, find nothing.
     """
 
     def __init__(
-        self, source: RosSensorSource, sink: RosDetectionSink, pipeline: DetectionPipeline
+        self, detectors: DetectorProvider, extrinsic: Extrinsic, sink: AnnotatedImageSink
     ) -> None:
-        self._source = source
+        self._detectors = detectors
+        self._extrinsic = extrinsic
         self._sink = sink
-        self.pipeline = pipeline
 
-    def __call__(self, frame: SensorFrame, /) -> list[Detection]:
-        pair = frame.extras.get("pair")
-        if not isinstance(pair, SensorFrame) or pair.image is None:
-            return []
-        camera = self._source.camera
-        pipeline = self.pipeline
-        if camera is not None and not _same_camera(camera, pipeline.camera):
-            pipeline = DetectionPipeline(
-                pipeline.classifier, camera, pipeline.extrinsic, pipeline.config
-            )
-            self.pipeline = pipeline
-        try:
-            result = pipeline.detect(pair.scan, pair.image)
-        except ImageError:
-            return []
-        record = result.to_dict()
-        record["image_stamp"] = pair.image_stamp_s
-        arrival = pair.extras.get("arrival_s")
-        if isinstance(arrival, float):
-            record["latency_ms"] = (time.time() - arrival) * 1e3
+    def __call__(self, frame: SensorFrame, /) -> FrameResult:
+        pair = frame.paired
+        record = None if pair is None else _detect(pair, self._detectors, self._extrinsic)
+        if record is None:
+            return FrameResult(frame.stamp_s)
         self._sink.write(record)
-        return result.detections
+        return record.result
+
+
+def _capture(sink: AnnotatedImageSink, out_dir: Path | None) -> CaptureCallback:
+    """The mission's capture: publish the stop's annotated pair, save it under ``out_dir``."""
+
+    def capture(frame: SensorFrame, detection: Detection, index: int) -> str | None:
+        pair = frame.paired
+        image = None if pair is None else _publish_annotated(sink, pair, [detection])
+        if image is None or out_dir is None:
+            return None
+        return str(save_image_rgb(image, out_dir / f"stop_{index}.png"))
+
+    return capture
 
 
 def run_navigate(
-    config: RosNodeConfig, goal: Pose2D, classifier: Classifier | None = None
+    ports: LivePorts,
+    base: StoppableBase,
+    clock: Clock,
+    navigation: NavigationSettings,
+    goal: Pose2D,
 ) -> MissionResult:
-    """Drive to ``goal`` (odometry frame) with the mission loop over the ROS ports.
+    """Drive to ``goal`` (odometry frame) with the mission loop over the live ports.
 
-    Stops for ``config.navigation.interest`` objects on the way (captures published on
-    ``~image_annotated`` and, with ``out_dir``, saved as PNG; the trajectory CSV too). Returns
-    when the goal is reached, the timeout passes, or SIGINT/SIGTERM arrives; whatever the
-    reason, the last command published on cmd_vel is zero velocity. ``init_node``
-    (:func:`start_node`) must have been called.
+    Calibrates before the robot moves (the first camera model and scan, the extrinsic), then
+    stops for ``navigation.interest`` objects on the way (captures published as annotated
+    images and, with ``out_dir``, saved as PNG; the trajectory CSV too). Returns when the goal
+    is reached, the timeout passes, or SIGINT/SIGTERM arrives; whatever the reason, the last
+    command sent is zero velocity (``base.stop``), and the source and sink are closed.
+
+    Raises:
+        RosError: no camera_info or extrinsic within the source's wait.
     """
-    settings = config.ros
-    watchdog = config.navigation.controller.watchdog
-    source = RosSensorSource(
-        settings,
-        mode="scans",
-        with_image=True,
-        odom_timeout_s=watchdog.odom_timeout_s if watchdog.enabled else None,
-    )
+    source = ports.source
     install_stop_handlers(source.request_stop)
-    base = RosRobotBase(settings)
-    sink: RosDetectionSink | None = None
-    out_dir = Path(config.navigation.out_dir) if config.navigation.out_dir else None
+    sink: AnnotatedImageSink | None = None
+    out_dir = Path(navigation.out_dir) if navigation.out_dir else None
     try:
-        # Calibrate before the robot moves: camera_info, the first scan's frame, the extrinsic.
         camera = source.wait_for_camera()
         first = source.read() if camera is not None else None
         if camera is None or first is None:
             return MissionResult(goal_reached=False, final_pose=None, end_reason="source_ended")
-        extrinsic = resolve_extrinsic(settings, first.scan.frame_id, camera.frame_id)
-        pipeline = build_pipeline(camera, extrinsic, config.detector, classifier)
-        sink = RosDetectionSink(settings, marker_frame=settings.laser_frame or first.scan.frame_id)
-        detector = _MissionDetector(source, sink, pipeline)
-        capture = _capture(detector, sink, out_dir)
+        extrinsic = ports.resolve_extrinsic(first.scan.frame_id, camera.frame_id)
+        sink = ports.open_sink(first.scan.frame_id)
+        detector = _PairDetector(ports.detectors, extrinsic, sink)
         result = run_mission(
-            source, base, RosClock(), config.navigation.mission(goal), detector, capture
+            source, base, clock, navigation.mission(goal), detector, _capture(sink, out_dir)
         )
     finally:
         base.stop()
@@ -385,24 +318,3 @@ def run_navigate(
     if out_dir is not None:
         write_trajectory_csv(out_dir / "trajectory.csv", result.trajectory)
     return result
-
-
-def _capture(
-    detector: _MissionDetector, sink: RosDetectionSink, out_dir: Path | None
-) -> Callable[[SensorFrame, object, int], str | None]:
-    """The mission's capture callback: publish the annotated pair, save it under ``out_dir``."""
-
-    def capture(frame: SensorFrame, detection: object, index: int) -> str | None:
-        pair = frame.extras.get("pair")
-        if not isinstance(pair, SensorFrame) or pair.image is None:
-            return None
-        assert isinstance(detection, Detection)
-        image = _annotate_detections(pair, [detection])
-        sink.publish_image(image, pair.stamp_s, detector.pipeline.camera.frame_id)
-        if out_dir is None:
-            return None
-        from lcfusion.adapters.formats.image import save_image_rgb
-
-        return str(save_image_rgb(image, out_dir / f"stop_{index}.png"))
-
-    return capture

@@ -23,6 +23,9 @@ Backends (``ClusteringConfig.backend``):
 
 Noise points (label −1) are removed. Clusters come back ordered by nearest range and
 relabelled 0, 1, … in that order.
+
+One concern, DBSCAN clustering of scans and the cluster summaries, so the module is longer
+than most.
 """
 
 from __future__ import annotations

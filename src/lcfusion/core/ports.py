@@ -10,13 +10,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
+from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.types import (
     CameraModel,
     Cluster,
     Extrinsic,
     LaserScan,
     Prediction,
-    SensorFrame,
     Twist,
     UInt8Image,
 )
@@ -24,7 +24,15 @@ from lcfusion.core.types import (
 if TYPE_CHECKING:
     from lcfusion.core.clustering import ClusteringConfig
 
-__all__ = ["Classifier", "Clock", "DetectionSink", "Localiser", "RobotBase", "SensorSource"]
+__all__ = [
+    "Classifier",
+    "Clock",
+    "DetectionSink",
+    "FrameDetector",
+    "Localiser",
+    "RobotBase",
+    "SensorSource",
+]
 
 
 @runtime_checkable
@@ -71,6 +79,20 @@ class Localiser(Protocol):
         ...
 
 
+class FrameDetector(Protocol):
+    """One sensor frame in, what was found in it out.
+
+    :class:`~lcfusion.app.pipeline.DetectionPipeline` (localise → propose → classify → vote),
+    :class:`~lcfusion.app.pipeline.LocalisationDetector` (clusters only), the 2D simulator's
+    oracle and the tests' fakes implement it; the bag runner, the missions and the ROS node
+    call it.
+    """
+
+    def __call__(self, frame: SensorFrame, /) -> FrameResult:
+        """Detect in ``frame`` (its scan, and its image when it has one)."""
+        ...
+
+
 @runtime_checkable
 class SensorSource(Protocol):
     """Delivers synchronised sensor frames: a bag, a live robot, or the simulator."""
@@ -104,10 +126,16 @@ class Clock(Protocol):
 
 @runtime_checkable
 class DetectionSink(Protocol):
-    """Receives one JSON-ready record per processed frame (a file, a ROS topic, a list)."""
+    """Receives one :class:`~lcfusion.core.frames.FrameRecord` per processed frame.
 
-    def write(self, record: dict[str, object]) -> None:
-        """Store or publish one record; must not lose records written before a crash."""
+    :class:`~lcfusion.adapters.formats.jsonl.JsonlDetectionSink` appends each record as one
+    JSON line (flushed per line, so a crash loses nothing written; ``fsync`` on close), and
+    :class:`~lcfusion.adapters.ros.sink.RosDetectionSink` publishes it as JSON and RViz
+    markers; the tests collect records in a list.
+    """
+
+    def write(self, record: FrameRecord) -> None:
+        """Store or publish one record; records written before a crash are not lost."""
         ...
 
     def close(self) -> None:

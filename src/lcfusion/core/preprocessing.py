@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from lcfusion.core.types import BoxProposal, Prediction, UInt8Image
+from lcfusion.core.types import BoxProposal, Prediction, UInt8Image, rgb_image
 from lcfusion.errors import ClassifierError, ImageError
 
 __all__ = [
@@ -222,11 +222,7 @@ class ModelSpec:
 
 
 def _check_image(image: UInt8Image, what: str) -> None:
-    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
-        raise ImageError(
-            f"{what} must be a uint8 H×W×3 RGB array, got dtype {image.dtype} "
-            f"and shape {image.shape}"
-        )
+    rgb_image(image, what)
     if image.shape[0] == 0 or image.shape[1] == 0:
         raise ImageError(f"{what} is empty: shape {image.shape}")
 

@@ -1,4 +1,4 @@
-"""Core data types of lcfusion: scans, points, cameras, transforms, clusters, boxes, detections.
+"""Core value types of lcfusion: scans, points, cameras, transforms, clusters, boxes, detections.
 
 All types are frozen dataclasses holding numpy arrays. Names carry their units and frames:
 
@@ -11,6 +11,8 @@ All types are frozen dataclasses holding numpy arrays. Names carry their units a
   top-left pixel).
 
 Constructors validate shapes and values and raise the matching :mod:`lcfusion.errors` class.
+
+One concern, the core value types and their validation, so the module is longer than most.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
-from lcfusion.errors import CameraModelError, ScanError, TransformError
+from lcfusion.errors import CameraModelError, ImageError, ScanError, TransformError
 
 __all__ = [
     "BoolArray",
@@ -40,16 +42,32 @@ __all__ = [
     "Pose2D",
     "Prediction",
     "ProjectionConvention",
-    "SensorFrame",
     "Transform3D",
     "Twist",
     "UInt8Image",
+    "rgb_image",
 ]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 UInt8Image = NDArray[np.uint8]
+
+
+def rgb_image(image: object, what: str) -> UInt8Image:
+    """``image`` as an array, checked to be an RGB image (uint8, H×W×3).
+
+    Raises:
+        ImageError: it is not; the message names it as ``what`` (e.g. ``"crop 1"``).
+    """
+    array = np.asarray(image)
+    if array.dtype != np.uint8 or array.ndim != 3 or array.shape[2] != 3:
+        raise ImageError(
+            f"{what} must be a uint8 H×W×3 RGB array, got dtype {array.dtype} and shape "
+            f"{array.shape}"
+        )
+    checked: UInt8Image = array
+    return checked
 
 
 def _readonly(array: NDArray[np.generic]) -> NDArray[np.generic]:
@@ -309,14 +327,6 @@ class Transform3D:
         quat /= np.linalg.norm(quat)
         return -quat if quat[3] < 0.0 else quat
 
-    def as_rpy(self) -> tuple[float, float, float]:
-        """Roll, pitch, yaw in radians (inverse of :meth:`from_rpy`)."""
-        r = self.rotation
-        pitch = math.asin(max(-1.0, min(1.0, -float(r[2, 0]))))
-        roll = math.atan2(float(r[2, 1]), float(r[2, 2]))
-        yaw = math.atan2(float(r[1, 0]), float(r[0, 0]))
-        return roll, pitch, yaw
-
     def inverse(self) -> Transform3D:
         """The transform from ``target`` back to ``source``."""
         rt = self.rotation.T
@@ -524,11 +534,6 @@ class Cluster:
         """Bearing of the centroid in the laser frame, radians."""
         return math.atan2(float(self.centroid_laser_m[1]), float(self.centroid_laser_m[0]))
 
-    @property
-    def bearing_span_rad(self) -> float:
-        """Angular width of the cluster as seen from the laser, radians."""
-        return self.bearing_max_rad - self.bearing_min_rad
-
 
 @dataclass(frozen=True)
 class BoxProposal:
@@ -618,26 +623,3 @@ class Twist:
 
     linear_mps: float = 0.0
     angular_radps: float = 0.0
-
-
-@dataclass(frozen=True, eq=False)
-class SensorFrame:
-    """What a sensor source delivers at one instant.
-
-    Attributes:
-        stamp_s: time of the frame, seconds (the scan's stamp).
-        scan: the newest laser scan.
-        image: the RGB image paired with the scan (uint8, H×W×3), or ``None``.
-        image_stamp_s: the image's own stamp, seconds, or ``None``.
-        pose: odometry pose, or ``None`` when unknown.
-        twist: measured velocity, or ``None``.
-        extras: free-form adapter metadata (e.g. ground-truth pose in the simulator).
-    """
-
-    stamp_s: float
-    scan: LaserScan
-    image: UInt8Image | None = None
-    image_stamp_s: float | None = None
-    pose: Pose2D | None = None
-    twist: Twist | None = None
-    extras: dict[str, object] = field(default_factory=dict)

@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 from ros_helpers import REPO, Process, RosMaster, TopicRecorder, free_port
 
-from lcfusion.adapters.ros1 import INSTALL_HINT, import_rospy, ros_available
+from lcfusion.adapters.ros import INSTALL_HINT, import_rospy, ros_available
 
 
 @pytest.fixture(scope="session")

@@ -18,7 +18,8 @@ from dataclasses import asdict
 import numpy as np
 from tests.fakes import FakeClassifier
 
-from lcfusion.app.ros_node import run_detect, run_navigate, start_node
+from lcfusion.app.bootstrap import build_ros_detect, build_ros_navigate, start_ros_node
+from lcfusion.app.ros_node import run_detect, run_navigate
 from lcfusion.core.types import Pose2D, Prediction, UInt8Image
 
 NODE_NAME = "lcfusion_under_test"
@@ -36,17 +37,18 @@ def main(argv: list[str]) -> int:
     """Run the node in the mode ``argv[1]`` names."""
     mode = argv[1]
     remaps = [a for a in argv[2:] if ":=" in a]
-    config = start_node(NODE_NAME, None, [argv[0], *remaps])
+    config = start_ros_node(NODE_NAME, None, [argv[0], *remaps])
     classifier = FakeClassifier(red_is_espresso, labels=("espresso", "background"))
     if mode == "detect":
-        summary = run_detect(config, classifier=classifier)
+        summary = run_detect(build_ros_detect(config, classifier), config.ros.annotate)
         printed = asdict(summary)
         printed["latency_ms"] = len(summary.latency_ms)
         print(json.dumps(printed), flush=True)
         return 0
     if mode == "navigate":
         goal = Pose2D(*(float(v) for v in argv[2:5]))
-        result = run_navigate(config, goal, classifier=classifier)
+        ports, base, clock = build_ros_navigate(config, classifier)
+        result = run_navigate(ports, base, clock, config.navigation, goal)
         stops = [[s.label, s.t_start, s.t_end] for s in result.stops]
         print(json.dumps({"end_reason": result.end_reason, "stops": stops}), flush=True)
         return 0

@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 from ros_helpers import TopicRecorder, wait_until
 
-from lcfusion.adapters.ros1 import RosClock, RosRobotBase, RosSettings, RosTopics
+from lcfusion.adapters.ros import RosClock, RosRobotBase
 from lcfusion.core.types import Twist
 
 pytestmark = pytest.mark.ros
@@ -18,7 +18,7 @@ Record = Callable[[str, Any], TopicRecorder]
 
 
 def _base(topic: str, timeout_s: float = 0.3) -> RosRobotBase:
-    return RosRobotBase(RosSettings(topics=RosTopics(cmd_vel=topic), command_timeout_s=timeout_s))
+    return RosRobotBase(topic, command_timeout_s=timeout_s)
 
 
 def _twists(recorder: TopicRecorder) -> list[tuple[float, float]]:

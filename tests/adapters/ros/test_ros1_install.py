@@ -9,6 +9,22 @@ import sys
 import pytest
 from ros_helpers import REPO
 
+#: The ROS 1 Python packages (Debian's); ``rosbags``, the pure-Python bag library, is not one.
+ROS_PACKAGES = (
+    "genpy",
+    "geometry_msgs",
+    "nav_msgs",
+    "rosbag",
+    "rosgraph",
+    "roslib",
+    "rospy",
+    "sensor_msgs",
+    "std_msgs",
+    "tf2_msgs",
+    "tf2_ros",
+    "visualization_msgs",
+)
+
 
 def _python(code: str, **env: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
@@ -24,8 +40,9 @@ def _python(code: str, **env: str) -> subprocess.CompletedProcess[str]:
 
 def test_importing_the_ros_modules_does_not_import_rospy() -> None:
     result = _python(
-        "import sys, lcfusion, lcfusion.adapters.ros1, lcfusion.app.ros_node, "
-        "lcfusion.app.cli.ros; print(sorted(m for m in sys.modules if m.startswith('ros')))"
+        "import sys, lcfusion, lcfusion.adapters.ros, lcfusion.adapters.rosbag, "
+        "lcfusion.app.ros_node, lcfusion.app.bootstrap, lcfusion.app.cli.ros; "
+        f"print(sorted(m for m in sys.modules if m.split('.')[0] in {ROS_PACKAGES}))"
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"

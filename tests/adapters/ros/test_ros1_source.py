@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from ros_helpers import WORLD_SCRIPT, Process, wait_until
 
-from lcfusion.adapters.ros1 import RosSensorSource, RosSettings, RosTopics, lookup_extrinsic
-from lcfusion.core.types import SensorFrame
+from lcfusion.adapters.ros import RosSensorSource, lookup_extrinsic
+from lcfusion.core.frames import SensorFrame
 from lcfusion.errors import RosError
 
 pytestmark = pytest.mark.ros
@@ -26,7 +26,7 @@ def _read(source: RosSensorSource, n: int, timeout_s: float = 10.0) -> list[Sens
         assert time.monotonic() < deadline, f"only {len(frames)} of {n} frames in {timeout_s} s"
         frame = source.read()
         assert frame is not None
-        if not frame.extras.get("stale"):
+        if not frame.stale:
             frames.append(frame)
     return frames
 
@@ -35,14 +35,17 @@ def _world(spawn: Spawn, *extra: str) -> Process:
     return spawn("world", [str(WORLD_SCRIPT), "--object", "2.0", "0.0", "0.15", *extra])
 
 
+def _source(image_topic: str | None = "/camera/image_raw", **options: Any) -> RosSensorSource:
+    """A source on the world's default topics."""
+    return RosSensorSource("/scan", "/RosAria/pose", image_topic, "/camera/camera_info", **options)
+
+
 @pytest.mark.parametrize("compressed", [False, True], ids=["raw", "compressed"])
 def test_pairs_mode_delivers_synchronised_scan_and_image_frames(
     rospy_node: Any, spawn: Spawn, compressed: bool
 ) -> None:
     image_topic = "/camera/image_raw/compressed" if compressed else "/camera/image_raw"
-    source = RosSensorSource(
-        RosSettings(topics=RosTopics(image=image_topic)), mode="pairs", with_image=True
-    )
+    source = _source(image_topic, compressed=compressed, mode="pairs")
     world = _world(spawn, *(["--compressed"] if compressed else []))
     try:
         camera = source.wait_for_camera(timeout_s=10.0)
@@ -55,6 +58,10 @@ def test_pairs_mode_delivers_synchronised_scan_and_image_frames(
     for frame in frames:
         assert frame.image is not None
         assert frame.image.shape == (240, 320, 3)
+        assert frame.camera is not None
+        assert (frame.camera.width_px, frame.camera.height_px) == (320, 240)
+        assert frame.arrival_s is not None
+        assert frame.arrival_s == pytest.approx(time.time(), abs=10.0)
         assert frame.image_stamp_s == pytest.approx(frame.stamp_s, abs=1e-6)
         assert float(np.nanmin(frame.scan.ranges_m)) == pytest.approx(1.85, abs=1e-3)
         assert frame.pose is not None
@@ -69,7 +76,7 @@ def test_pairs_mode_delivers_synchronised_scan_and_image_frames(
 def test_scans_mode_delivers_every_scan_and_goes_stale_when_scans_stop(
     rospy_node: Any, spawn: Spawn
 ) -> None:
-    source = RosSensorSource(RosSettings(frame_timeout_s=0.05), mode="scans", with_image=True)
+    source = _source(frame_timeout_s=0.05, mode="scans")
     world = _world(spawn)
     try:
         frames = _read(source, 30)
@@ -86,9 +93,9 @@ def test_scans_mode_delivers_every_scan_and_goes_stale_when_scans_stop(
 def _is_stale(source: RosSensorSource) -> bool:
     frame = source.read()
     assert frame is not None
-    if not frame.extras.get("stale"):
+    if not frame.stale:
         return False
-    assert "pair" not in frame.extras
+    assert frame.paired is None
     assert frame.image is None
     return True
 
@@ -96,10 +103,12 @@ def _is_stale(source: RosSensorSource) -> bool:
 def _has_pair(source: RosSensorSource) -> bool:
     frame = source.read()
     assert frame is not None
-    pair = frame.extras.get("pair")
-    if not isinstance(pair, SensorFrame):
+    pair = frame.paired
+    if pair is None:
         return False
+    assert frame.image is None  # the scan-rate frame itself carries no image
     assert pair.image is not None
+    assert pair.camera is not None
     assert pair.image_stamp_s == pytest.approx(pair.stamp_s, abs=1e-6)
     return True
 
@@ -116,8 +125,7 @@ def test_extrinsic_from_tf_is_the_world_laser_to_camera_transform(
 
 
 def test_waiting_for_camera_info_times_out_or_ends_on_stop(rospy_node: Any) -> None:
-    settings = RosSettings(topics=RosTopics(camera_info="/nobody/camera_info"))
-    source = RosSensorSource(settings, mode="pairs")
+    source = RosSensorSource("/scan", "/RosAria/pose", "/camera/image_raw", "/nobody/camera_info")
     try:
         with pytest.raises(RosError, match=r"no camera_info on /nobody/camera_info within 0.2 s"):
             source.wait_for_camera(timeout_s=0.2)

@@ -32,14 +32,18 @@ from typing import Any
 
 import numpy as np
 
-from lcfusion.adapters.ros1 import (
+from lcfusion.adapters.ros import (
+    RospyTypes,
     camera_to_msg,
+    compressed_image_to_msg,
     image_to_msg,
+    import_ros_module,
     import_rospy,
     odometry_to_msg,
     scan_to_msg,
+    transform_to_msg,
 )
-from lcfusion.adapters.synthetic_scene import Poster, SyntheticScene, make_scene
+from lcfusion.adapters.sim.synthetic_scene import Poster, SyntheticScene, make_scene
 from lcfusion.core.geometry import laser_to_camera, project_points
 from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, Pose2D, Transform3D, Twist
 
@@ -116,10 +120,11 @@ class World:
 
     def __init__(self, args: argparse.Namespace) -> None:
         rospy = import_rospy()
-        sensor_msgs = importlib_module("sensor_msgs.msg")
-        nav_msgs = importlib_module("nav_msgs.msg")
-        geometry_msgs = importlib_module("geometry_msgs.msg")
+        sensor_msgs = import_ros_module("sensor_msgs.msg")
+        nav_msgs = import_ros_module("nav_msgs.msg")
+        geometry_msgs = import_ros_module("geometry_msgs.msg")
         self.rospy = rospy
+        self.types = RospyTypes()
         self.args = args
         self.objects: list[tuple[float, float, float]] = [tuple(o) for o in args.object]
         self.scene = coffee_scene() if args.scene == "coffee" else None
@@ -141,19 +146,10 @@ class World:
 
     def publish_static_tf(self) -> None:
         """The camera optical frame's pose in the laser frame (a latched /tf_static)."""
-        tf2_ros = importlib_module("tf2_ros")
-        geometry_msgs = importlib_module("geometry_msgs.msg")
+        tf2_ros = import_ros_module("tf2_ros")
+        # camera → laser: the camera's pose in the laser frame (parent laser, child camera).
         camera_in_laser = self.extrinsic.laser_to_camera.inverse()
-        msg = geometry_msgs.TransformStamped()
-        msg.header.stamp = self.rospy.Time.now()
-        msg.header.frame_id = "laser"
-        msg.child_frame_id = "camera"
-        tx, ty, tz = camera_in_laser.translation_m
-        qx, qy, qz, qw = camera_in_laser.as_quaternion()
-        msg.transform.translation.x, msg.transform.translation.y = tx, ty
-        msg.transform.translation.z = tz
-        msg.transform.rotation.x, msg.transform.rotation.y = qx, qy
-        msg.transform.rotation.z, msg.transform.rotation.w = qz, qw
+        msg = transform_to_msg(camera_in_laser, self.rospy.get_time(), self.types)
         self.tf_broadcaster = tf2_ros.StaticTransformBroadcaster()
         self.tf_broadcaster.sendTransform(msg)
 
@@ -188,11 +184,11 @@ class World:
                 pose, command = self.pose, self.command
             scan = self.scan(pose, stamp)
             if "odom" not in self.stopped:
-                self.odom_pub.publish(odometry_to_msg(pose, command, stamp))
+                self.odom_pub.publish(odometry_to_msg(pose, command, stamp, self.types))
             if "scan" not in self.stopped:
-                self.scan_pub.publish(scan_to_msg(scan))
+                self.scan_pub.publish(scan_to_msg(scan, self.types))
             if tick % image_every == 0:
-                self.info_pub.publish(camera_to_msg(self.camera, stamp))
+                self.info_pub.publish(camera_to_msg(self.camera, stamp, self.types))
                 if "image" not in self.stopped:
                     image = render(scan) if self.scene is None else self.scene.image
                     self.image_pub.publish(self.image_msg(image, stamp))
@@ -224,18 +220,10 @@ class World:
         )
 
     def image_msg(self, rgb: np.ndarray, stamp: float) -> Any:
-        """A raw or JPEG-compressed image message."""
+        """A raw or PNG-compressed image message."""
         if not self.args.compressed:
-            return image_to_msg(rgb, stamp, self.camera.frame_id)
-        import cv2
-
-        sensor_msgs = importlib_module("sensor_msgs.msg")
-        ok, jpeg = cv2.imencode(".png", rgb[:, :, ::-1])
-        assert ok
-        msg = sensor_msgs.CompressedImage(format="png", data=jpeg.tobytes())
-        msg.header.stamp = self.rospy.Time.from_sec(stamp)
-        msg.header.frame_id = self.camera.frame_id
-        return msg
+            return image_to_msg(rgb, stamp, self.camera.frame_id, self.types)
+        return compressed_image_to_msg(rgb, stamp, self.camera.frame_id, self.types, "png")
 
     def read_commands(self) -> None:
         """Apply stdin commands (``stop scan`` …, ``quit``)."""
@@ -248,13 +236,6 @@ class World:
             elif words == ["quit"]:
                 self.stopped.add("quit")
             print(f"world: {line.strip()}", flush=True)
-
-
-def importlib_module(name: str) -> Any:
-    """Import a ROS module (after rospy's path set-up)."""
-    import importlib
-
-    return importlib.import_module(name)
 
 
 def main() -> None:

@@ -59,7 +59,7 @@ class TestSimulatorPorts:
         assert frame.stamp_s == pytest.approx(2.0)
         assert frame.pose is not None
         assert frame.pose.x_m == pytest.approx(1.0)
-        assert frame.extras["ground_truth"] == frame.pose
+        assert frame.ground_truth == frame.pose
         # The wall ahead is now 1 m closer.
         assert frame.scan.ranges_m[180] == pytest.approx(2.9, abs=1e-6)
 
@@ -94,7 +94,7 @@ class TestSimulatorPorts:
         frame = sim.read()
         assert frame is not None
         assert sim.collisions == 1
-        assert frame.extras["in_collision"] is True
+        assert sim.blocked is True
         assert "wall_east" in sim.contact_geoms
         # Blocked just before the wall's inner face at x = 4 (robot radius 0.26 m).
         assert frame.pose is not None

@@ -51,7 +51,9 @@ def test_unknown_key_is_rejected_naming_its_path() -> None:
             }
         ]
     )
-    with pytest.raises(ScenarioError, match=r"obstacles\.0\.colour: unknown key"):
+    with pytest.raises(
+        ScenarioError, match=r"field 'obstacles\.0\.colour': unknown key \(got \[1, 0, 0\]\)"
+    ):
         parse_scenario(data)
 
 
@@ -120,7 +122,9 @@ def test_a_photo_on_a_cylinder_is_rejected() -> None:
         "texture": {"skimage": "coffee"},
         "geometry": {"shape": "cylinder", "radius_m": 0.2, "height_m": 0.5},
     }
-    with pytest.raises(ScenarioError, match=r"objects\.0: .*photos go on the side faces of a box"):
+    with pytest.raises(
+        ScenarioError, match=r"field 'objects\.0': .*photos go on the side faces of a box"
+    ):
         parse_scenario(_minimal(objects=[obj]))
 
 
@@ -132,12 +136,12 @@ def test_goal_outside_the_room_is_rejected() -> None:
 
 
 def test_empty_room_is_rejected() -> None:
-    with pytest.raises(ScenarioError, match=r"room: .*x_max_m > x_min_m"):
+    with pytest.raises(ScenarioError, match=r"field 'room': .*x_max_m > x_min_m"):
         parse_scenario(_minimal(room={"x_min_m": 2.0, "x_max_m": 1.0}))
 
 
 def test_missing_mission_is_named() -> None:
-    with pytest.raises(ScenarioError, match=r"^mission: Field required"):
+    with pytest.raises(ScenarioError, match=r"^<data>: field 'mission': Field required$"):
         parse_scenario({"name": "t"})
 
 

@@ -1,5 +1,5 @@
 # lcfusion live-node settings for a Pioneer 3-DX with RosAria, a SICK LMS200 and a USB camera.
-# Layout: lcfusion.app.ros_node.RosNodeConfig (docs/ros.md). Every key is optional.
+# Layout: lcfusion.app.config.RosNodeConfig (docs/ros.md). Every key is optional.
 ros:
   topics:
     scan: /scan

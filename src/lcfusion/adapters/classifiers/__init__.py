@@ -15,6 +15,9 @@ logs a warning and tries the next; a named backend raises instead.
 Precision (``precision``): ``"auto"`` and ``"f32"`` run f32 with every backend; ``"bf16"``
 runs only with OpenVINO on a CPU with native bf16 (:mod:`.openvino_runtime`: faster, and it
 changes some answers, so ``"auto"`` does not choose it).
+
+Who imports it: the composition root (:mod:`lcfusion.app.bootstrap`), the public API's
+``load_classifier``, benchmarks and tests; it imports only ``lcfusion.core``.
 """
 
 from __future__ import annotations

@@ -1,11 +1,10 @@
-"""File helpers shared by the text formats: text in and out, YAML mappings, pydantic errors."""
+"""File helpers shared by the text formats: text in and out, YAML mappings."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import yaml
-from pydantic import ValidationError
 
 from lcfusion.errors import FormatError
 
@@ -53,11 +52,3 @@ def load_yaml_mapping(file: Path, what: str, expected: str) -> dict[object, obje
     if not isinstance(raw, dict):
         raise FormatError(f"{what} file {file} must hold {expected}, got {type(raw).__name__}")
     return raw
-
-
-def describe_validation_error(err: ValidationError) -> str:
-    """``field 'a.b': message`` for every problem pydantic found, joined by ``"; "``."""
-    return "; ".join(
-        f"field '{'.'.join(str(p) for p in item['loc']) or '<root>'}': {item['msg']}"
-        for item in err.errors()
-    )

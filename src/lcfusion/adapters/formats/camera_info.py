@@ -28,13 +28,9 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
-from lcfusion.adapters.formats._io import (
-    describe_validation_error,
-    load_yaml_mapping,
-    write_text,
-)
+from lcfusion.adapters.formats._io import load_yaml_mapping, write_text
 from lcfusion.core.types import CameraModel, DistortionModel, FloatArray
-from lcfusion.errors import CameraModelError, FormatError
+from lcfusion.errors import CameraModelError, FormatError, describe_validation_error
 
 __all__ = [
     "CameraInfo",

@@ -27,13 +27,9 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
-from lcfusion.adapters.formats._io import (
-    describe_validation_error,
-    load_yaml_mapping,
-    write_text,
-)
+from lcfusion.adapters.formats._io import load_yaml_mapping, write_text
 from lcfusion.core.types import Extrinsic, ProjectionConvention, Transform3D
-from lcfusion.errors import FormatError, TransformError
+from lcfusion.errors import FormatError, TransformError, describe_validation_error
 
 __all__ = ["ExtrinsicFile", "extrinsic_yaml", "load_extrinsic", "save_extrinsic"]
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from lcfusion.core.types import UInt8Image
+from lcfusion.core.types import UInt8Image, rgb_image
 from lcfusion.errors import ImageError
 
 __all__ = ["load_image_rgb", "save_image_rgb"]
@@ -41,12 +41,7 @@ def save_image_rgb(image: UInt8Image, path: str | Path) -> Path:
         ImageError: the array is not uint8 RGB, or the file cannot be written.
     """
     file = Path(path)
-    array = np.asarray(image)
-    if array.dtype != np.uint8 or array.ndim != 3 or array.shape[2] != 3:
-        raise ImageError(
-            f"can only write uint8 H×W×3 RGB images, got dtype {array.dtype} and shape "
-            f"{array.shape}"
-        )
+    array = rgb_image(image, f"image file {file}")
     try:
         file.parent.mkdir(parents=True, exist_ok=True)
         written = cv2.imwrite(str(file), cv2.cvtColor(array, cv2.COLOR_RGB2BGR))

@@ -1,10 +1,16 @@
 """JSON records of clusters, detections and frames: the one place their schema lives.
 
-``detect --json``, ``detections.json``, the bag runner's ``detections.jsonl``, the ROS node
-and the simulator all write these records, so every output of lcfusion reads the same.
+``detect --json``, ``detections.json``, every ``detections.jsonl`` (``detect-bag``, ``demo``)
+and the ROS node's ``~detections`` topic carry these records, so every output of lcfusion
+reads the same.
 
 Schema (every number a JSON number, never NaN; laser frame, metres, radians, pixels)::
 
+    record    = frame + {"image_stamp": float | null,  # the paired image's stamp, seconds
+                         "index": int,               # numbered runs (bag runs) only
+                         "frame": str | null,        # numbered runs only: the picture file
+                         "pose": [x, y, theta],      # when the odometry pose is known
+                         "latency_ms": float}        # live runs, when the arrival is known
     frame     = {"stamp": float,                     # the scan's stamp, seconds
                  "clusters": [cluster, ...],         # every cluster, nearest first
                  "detections": [detection, ...],
@@ -27,13 +33,14 @@ Schema (every number a JSON number, never NaN; laser frame, metres, radians, pix
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Mapping, Sequence
 
+from lcfusion.core.frames import FrameRecord, FrameResult
 from lcfusion.core.types import Cluster, Detection
 from lcfusion.errors import FormatError
 
-__all__ = ["cluster_record", "detection_record", "detections_record", "frame_record"]
+__all__ = ["cluster_record", "detection_record", "frame_json", "frame_record", "record_document"]
 
 
 def _number(value: float) -> float:
@@ -70,21 +77,33 @@ def detection_record(detection: Detection) -> dict[str, object]:
     }
 
 
-def detections_record(detections: Sequence[Detection]) -> dict[str, object]:
-    """``{"detections": [...]}``: the minimal ``detect --json`` document."""
-    return {"detections": [detection_record(d) for d in detections]}
-
-
-def frame_record(
-    stamp_s: float,
-    clusters: Sequence[Cluster],
-    detections: Sequence[Detection],
-    timing_ms: Mapping[str, float],
-) -> dict[str, object]:
-    """One frame: ``{"stamp", "clusters", "detections", "timing_ms"}`` (a ``.jsonl`` line)."""
+def frame_record(result: FrameResult) -> dict[str, object]:
+    """One frame's result: ``{"stamp", "clusters", "detections", "timing_ms"}``."""
     return {
-        "stamp": _number(stamp_s),
-        "clusters": [cluster_record(c) for c in clusters],
-        "detections": [detection_record(d) for d in detections],
-        "timing_ms": {stage: _number(ms) for stage, ms in timing_ms.items()},
+        "stamp": _number(result.stamp_s),
+        "clusters": [cluster_record(c) for c in result.clusters],
+        "detections": [detection_record(d) for d in result.detections],
+        "timing_ms": {stage: _number(ms) for stage, ms in result.timing_ms.items()},
     }
+
+
+def frame_json(result: FrameResult, indent: int | None = None) -> str:
+    """:func:`frame_record` as strict JSON text (no NaN or infinity)."""
+    return json.dumps(frame_record(result), indent=indent, allow_nan=False)
+
+
+def record_document(record: FrameRecord) -> dict[str, object]:
+    """A :class:`FrameRecord` as one ``detections.jsonl`` object (see the module docstring)."""
+    document = frame_record(record.result)
+    document["image_stamp"] = (
+        None if record.image_stamp_s is None else _number(record.image_stamp_s)
+    )
+    if record.index is not None:
+        document["index"] = record.index
+        document["frame"] = record.frame_file
+    if record.pose is not None:
+        pose = record.pose
+        document["pose"] = [_number(pose.x_m), _number(pose.y_m), _number(pose.theta_rad)]
+    if record.latency_ms is not None:
+        document["latency_ms"] = _number(record.latency_ms)
+    return document

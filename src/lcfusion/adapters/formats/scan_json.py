@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-from lcfusion.adapters.formats._io import describe_validation_error, read_text
+from lcfusion.adapters.formats._io import read_text
 from lcfusion.core.types import LaserScan
-from lcfusion.errors import FormatError, ScanError
+from lcfusion.errors import FormatError, ScanError, describe_validation_error
 
 __all__ = ["load_scan_json", "parse_scan_json", "save_scan_json", "scan_to_json_dict"]
 

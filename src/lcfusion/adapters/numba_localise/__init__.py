@@ -2,6 +2,9 @@
 
 Importing this package imports numba; ``lcfusion.app.localisation`` does so only when the
 compiled engine is chosen.
+
+Who imports it: :mod:`lcfusion.app.localisation` (the engine choice) and the tests; it
+imports only ``lcfusion.core``.
 """
 
 from __future__ import annotations

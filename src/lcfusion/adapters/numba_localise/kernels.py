@@ -8,6 +8,8 @@ then loaded from numba's cache in a fraction of a second). They compute, in one 
 what :mod:`lcfusion.core.clustering` computes with about 150 numpy calls; every value
 is the same operation in the same float64 order as there, so the results agree bit for bit
 (sums in numpy's pairwise order).
+
+One concern, the compiled localisation kernels, so the module is longer than most.
 """
 
 from __future__ import annotations

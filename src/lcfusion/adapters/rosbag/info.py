@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcfusion.adapters.rosbag.convert import stamp_of
+from lcfusion.adapters.ros.messages import stamp_of
 from lcfusion.adapters.rosbag.reader import (
     CAMERA_INFO_TYPE,
     COMPRESSED_IMAGE_TYPE,

@@ -1,8 +1,15 @@
-"""The embedded MuJoCo simulator: scenarios, the MJCF world, and the simulated robot.
+"""Every scene generator: the embedded MuJoCo simulator (scenarios, the MJCF world, the
+simulated robot), the 2D kinematic simulator and its world files (``kinematic2d``,
+``world2d_spec``), the BARN worlds (``barn``) and the synthetic laser + camera scenes
+(``synthetic_scene``).
 
 ``scenario`` and ``world`` are pure Python (no MuJoCo import); MuJoCo is imported when a
 :class:`~lcfusion.adapters.sim.simulator.MujocoSimulator` is created, with a headless GL
 backend (``MUJOCO_GL=egl``, OSMesa as a fallback) chosen before the import.
+
+Who imports it: the composition root (which builds the simulators), the services that read
+scenarios or worlds (demo, BARN, navigate-2d), benchmarks, examples and tests; it imports
+only ``lcfusion.core``.
 """
 
 from __future__ import annotations

@@ -12,23 +12,17 @@ Data: ``barn_cylinders_xy.npz`` (the cylinder centres of every world, radius 0.0
 
 The robot is a Jackal-sized disc (radius 0.33 m: half the diagonal of its 0.508 × 0.430 m
 footprint) with a 270° laser (0.5° beams, 10 m), as the Jackal's Hokuyo UTM-30LX.
+:func:`lcfusion.app.barn.run_barn_episode` drives an episode with the mission loop.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim, LaserSpec, World2D
-from lcfusion.core.navigation import (
-    ControllerConfig,
-    DiffDriveLimits,
-    NavigationController,
-    TrajectorySample,
-)
+from lcfusion.core.navigation import ControllerConfig, DiffDriveLimits
 from lcfusion.core.types import Pose2D
 from lcfusion.errors import FormatError
 
@@ -38,11 +32,11 @@ __all__ = [
     "BARN_LIMITS",
     "BARN_ROBOT_RADIUS_M",
     "BARN_START",
-    "BarnEpisode",
+    "BARN_SUCCESS_RADIUS_M",
+    "BARN_TIMEOUT_S",
     "BarnWorlds",
     "barn_controllers",
     "barn_metric",
-    "run_barn_episode",
 ]
 
 BARN_START = Pose2D(-2.25, 3.0, 1.57)
@@ -87,6 +81,21 @@ class BarnWorlds:
         circles = np.column_stack([xy, np.full(len(xy), BARN_CYLINDER_RADIUS_M)])
         return World2D(circles)
 
+    def simulator(self, index: int) -> Kinematic2DSim:
+        """World ``index`` in the 2D simulator, ready for an episode.
+
+        The Jackal disc stands at the BARN start, with the BARN laser and limits; motion and
+        contacts are integrated in 25 ms sub-steps.
+        """
+        return Kinematic2DSim(
+            self.world(index),
+            start=BARN_START,
+            robot_radius_m=BARN_ROBOT_RADIUS_M,
+            laser=BARN_LASER,
+            limits=BARN_LIMITS,
+            substep_s=0.025,
+        )
+
     def path_length_m(self, index: int) -> float:
         """Length of the reference path, start and goal included, metres (upstream run.py)."""
         path_file = self.data_dir / "path_files" / f"path_{index}.npy"
@@ -102,88 +111,6 @@ def barn_metric(success: bool, actual_time_s: float, path_length_m: float) -> fl
     """BARN's score: success · t_opt / clip(t, 2·t_opt, 8·t_opt), t_opt = length / 2 m/s."""
     optimal = path_length_m / 2.0
     return float(success) * optimal / float(np.clip(actual_time_s, 2.0 * optimal, 8.0 * optimal))
-
-
-@dataclass
-class BarnEpisode:
-    """One run of one controller in one world.
-
-    Attributes:
-        world: world index.
-        status: ``"success"``, ``"collision"`` or ``"timeout"``.
-        time_s: simulated time until the end, seconds.
-        path_length_m: reference path length, metres.
-        metric: the BARN score.
-        stalls: stalls found by the progress checker.
-        trajectory: samples, when recorded.
-    """
-
-    world: int
-    status: str
-    time_s: float
-    path_length_m: float
-    metric: float
-    stalls: int = 0
-    trajectory: list[TrajectorySample] = field(default_factory=list)
-
-
-def run_barn_episode(
-    worlds: BarnWorlds,
-    index: int,
-    config: ControllerConfig,
-    record: bool = False,
-    timeout_s: float = BARN_TIMEOUT_S,
-) -> BarnEpisode:
-    """Drive ``config``'s controller from the BARN start towards the goal in world ``index``.
-
-    Stops at the first collision (as in BARN), within 1 m of the goal, or at the timeout.
-    """
-    sim = Kinematic2DSim(
-        worlds.world(index),
-        start=BARN_START,
-        robot_radius_m=BARN_ROBOT_RADIUS_M,
-        laser=BARN_LASER,
-        limits=BARN_LIMITS,
-        substep_s=0.025,
-    )
-    controller = NavigationController(config)
-    controller.set_goal(BARN_GOAL)
-    period = config.control_period_s
-    status = "timeout"
-    samples: list[TrajectorySample] = []
-    while sim.now() < timeout_s - 1e-9:
-        pose = sim.pose
-        if math.hypot(pose.x_m - BARN_GOAL.x_m, pose.y_m - BARN_GOAL.y_m) < BARN_SUCCESS_RADIUS_M:
-            status = "success"
-            break
-        out = controller.step(sim.now(), sim.scan(), pose)
-        sim.send(out.twist)
-        if record:
-            samples.append(
-                TrajectorySample(
-                    sim.now(),
-                    pose.x_m,
-                    pose.y_m,
-                    pose.theta_rad,
-                    out.twist.linear_mps,
-                    out.twist.angular_radps,
-                    out.mode.value,
-                )
-            )
-        sim.sleep(period)
-        if sim.collisions:
-            status = "collision"
-            break
-    length = worlds.path_length_m(index)
-    return BarnEpisode(
-        world=index,
-        status=status,
-        time_s=sim.now(),
-        path_length_m=length,
-        metric=barn_metric(status == "success", sim.now(), length),
-        stalls=controller.stalls,
-        trajectory=samples,
-    )
 
 
 def barn_controllers(max_speed_mps: float = 1.0) -> dict[str, ControllerConfig]:

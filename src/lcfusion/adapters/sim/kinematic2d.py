@@ -9,7 +9,10 @@ in small sub-steps, each checked for contact between the robot's disc and the ob
 
 Frames: world X/Y in metres, θ CCW from X; the laser sits ``offset_x_m`` ahead of the robot's
 centre, aligned with it. Time is simulation time and only :meth:`Kinematic2DSim.sleep`
-advances it. Odometry is the true pose (no drift); ``extras`` carries the contact count.
+advances it. Odometry is the true pose (no drift); frames carry the contact count.
+
+One concern, the 2D kinematic simulator (its world, laser and motion), so the module is
+longer than most.
 """
 
 from __future__ import annotations
@@ -21,12 +24,19 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from lcfusion.core.frames import SensorFrame
 from lcfusion.core.navigation.kinematics import (
     DiffDriveLimits,
     clip_to_velocity_limits,
     integrate_pose,
 )
-from lcfusion.core.types import FloatArray, IntArray, LaserScan, Pose2D, SensorFrame, Twist
+from lcfusion.core.types import (
+    FloatArray,
+    IntArray,
+    LaserScan,
+    Pose2D,
+    Twist,
+)
 from lcfusion.errors import SimulationError
 
 __all__ = [
@@ -34,8 +44,6 @@ __all__ = [
     "Kinematic2DSim",
     "LabelledObject",
     "LaserSpec",
-    "OracleDetector",
-    "SimDetection",
     "World2D",
 ]
 
@@ -289,16 +297,6 @@ class LaserSpec(BaseModel):
         return np.asarray(-half + math.radians(self.resolution_deg) * np.arange(n), np.float64)
 
 
-@dataclass(frozen=True)
-class SimDetection:
-    """What :class:`OracleDetector` reports: a perfect detection of a labelled object."""
-
-    label: str
-    score: float
-    distance_m: float
-    bearing_rad: float
-
-
 class Kinematic2DSim:
     """A disc robot in a :class:`World2D`: sensor source, robot base and clock in one.
 
@@ -436,50 +434,6 @@ class Kinematic2DSim:
             scan=self.scan(),
             pose=self._pose,
             twist=self._command,
-            extras={"collisions": self._collisions, "ground_truth": self._pose},
+            ground_truth=self._pose,
+            collisions=self._collisions,
         )
-
-
-class OracleDetector:
-    """A perfect detector for a :class:`Kinematic2DSim`: reports every labelled object that
-    lies in the camera's field of view and range and is not hidden behind another obstacle.
-
-    Args:
-        sim: the simulator whose world and true pose are used.
-        fov_deg: horizontal field of view of the (virtual) camera, degrees, centred ahead.
-        max_range_m: farthest detectable object surface, metres.
-        score: the score every detection carries.
-    """
-
-    def __init__(
-        self,
-        sim: Kinematic2DSim,
-        fov_deg: float = 60.0,
-        max_range_m: float = 4.0,
-        score: float = 1.0,
-    ) -> None:
-        self.sim = sim
-        self.half_fov_rad = math.radians(fov_deg) / 2.0
-        self.max_range_m = max_range_m
-        self.score = score
-
-    def __call__(self, frame: SensorFrame) -> list[SimDetection]:
-        """Detections for ``frame`` (its ground-truth pose, else the simulator's)."""
-        pose = frame.extras.get("ground_truth", self.sim.pose)
-        assert isinstance(pose, Pose2D)
-        found: list[SimDetection] = []
-        for obj in self.sim.world.objects:
-            dx, dy = obj.x_m - pose.x_m, obj.y_m - pose.y_m
-            centre = math.hypot(dx, dy)
-            bearing = math.atan2(dy, dx) - pose.theta_rad
-            bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
-            distance = centre - obj.radius_m
-            if abs(bearing) > self.half_fov_rad or distance > self.max_range_m:
-                continue
-            seen = self.sim.world.cast_rays(
-                np.array([pose.x_m, pose.y_m]), np.array([pose.theta_rad + bearing]), centre
-            )[0]
-            if seen < distance - 0.05:
-                continue
-            found.append(SimDetection(obj.label, self.score, distance, bearing))
-        return found

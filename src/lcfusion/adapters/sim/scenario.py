@@ -2,8 +2,9 @@
 
 A scenario is validated once, here, with pydantic (unknown keys are rejected) and then by
 geometric checks (textures exist, the start pose is clear of every obstacle, the goal lies in
-the room). Every failure is a :class:`~lcfusion.errors.ScenarioError` whose message starts
-with the offending field, e.g. ``"obstacles.1.size_m: ..."``.
+the room). Every failure is a :class:`~lcfusion.errors.ScenarioError` naming the offending
+field: ``"<file>: field 'obstacles.1.size_m': ..."`` for what pydantic rejects (worded by
+:func:`~lcfusion.errors.describe_validation_error`), ``"robot.start: ..."`` for the checks.
 
 Frames and units: the **world frame** has X east, Y north, Z up, metres; yaw angles are given
 in degrees in the file (counter-clockwise from X) and exposed in radians by the helpers. The
@@ -12,6 +13,9 @@ outside it.
 
 Scenarios shipped with lcfusion live in ``lcfusion/data/scenarios/`` and are addressed by
 name (``"thesis_lab"``); any other argument is read as a path.
+
+One concern, the scenario file format (its schema, validation and loading), so the module
+is longer than most.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from lcfusion.errors import ScenarioError
+from lcfusion.errors import ScenarioError, describe_validation_error
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -355,21 +359,11 @@ def resolve_texture_path(scenario: Scenario, texture: TextureSpec) -> Path:
     return path if path.is_absolute() else (Path(scenario.base_dir) / path).resolve()
 
 
-def _format_validation_error(err: ValidationError, source: str) -> str:
-    first = err.errors()[0]
-    location = ".".join(str(part) for part in first["loc"]) or "(top level)"
-    detail = first["msg"]
-    if first["type"] == "extra_forbidden":
-        detail = "unknown key"
-    more = f" (and {err.error_count() - 1} more problems)" if err.error_count() > 1 else ""
-    return f"{location}: {detail}, got {first.get('input')!r} in {source}{more}"
-
-
 def parse_scenario(data: object, base_dir: Path | str = ".", source: str = "<data>") -> Scenario:
     """Validate a scenario given as plain data (the parsed YAML mapping).
 
     Raises:
-        ScenarioError: naming the first offending field.
+        ScenarioError: naming ``source`` and every offending field.
     """
     if not isinstance(data, dict):
         msg = (
@@ -379,7 +373,7 @@ def parse_scenario(data: object, base_dir: Path | str = ".", source: str = "<dat
     try:
         scenario = Scenario.model_validate({**data, "base_dir": str(base_dir)})
     except ValidationError as err:
-        raise ScenarioError(_format_validation_error(err, source)) from err
+        raise ScenarioError(f"{source}: {describe_validation_error(err)}") from err
     _check_textures(scenario)
     _check_geometry(scenario)
     return scenario

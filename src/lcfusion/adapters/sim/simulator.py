@@ -16,8 +16,8 @@ instantaneous centre of curvature (:func:`lcfusion.core.navigation.kinematics.in
 and written into the robot's free joint; MuJoCo's collision detection then reports contacts
 with walls, obstacles and objects, and a step into contact is undone (the robot stops at the
 obstacle, as a bumper would stop it). Odometry (``SensorFrame.pose``) equals the ground truth
-(no slip is simulated). ``SensorFrame.extras`` holds ``ground_truth`` (:class:`Pose2D`),
-``collisions`` (events so far), ``in_collision`` (bool) and ``command`` (the held twist).
+(no slip is simulated). Each frame also carries ``ground_truth`` (the true pose), ``collisions``
+(events so far) and, with an image, the ``camera`` model and laser→camera ``extrinsic``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from lcfusion.adapters.sim.world import (
     build_world,
     laser_to_camera_extrinsic,
 )
+from lcfusion.core.frames import SensorFrame
 from lcfusion.core.navigation.kinematics import integrate_pose
 from lcfusion.core.types import (
     CameraModel,
@@ -47,7 +48,6 @@ from lcfusion.core.types import (
     FloatArray,
     LaserScan,
     Pose2D,
-    SensorFrame,
     Twist,
     UInt8Image,
 )
@@ -256,12 +256,6 @@ class MujocoSimulator:
             image_stamp = tick_time
             periods = math.floor((tick_time + _TIME_EPS_S) / self._camera_dt) + 1
             self._next_camera_time_s = periods * self._camera_dt
-        extras: dict[str, object] = {
-            "ground_truth": self._pose,
-            "collisions": self._collisions,
-            "in_collision": self._blocked,
-            "command": self._command,
-        }
         return SensorFrame(
             stamp_s=tick_time,
             scan=scan,
@@ -269,7 +263,10 @@ class MujocoSimulator:
             image_stamp_s=image_stamp,
             pose=self._pose,
             twist=self._command,
-            extras=extras,
+            camera=self._camera if image is not None else None,
+            extrinsic=self._extrinsic if image is not None else None,
+            ground_truth=self._pose,
+            collisions=self._collisions,
         )
 
     def scan(self) -> LaserScan:

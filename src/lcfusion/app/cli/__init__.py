@@ -5,6 +5,9 @@ Each command module exposes ``register(subparsers)`` which adds its sub-commands
 The CLI is thin: it parses, calls the application layer, and prints. Every
 :class:`~lcfusion.errors.LcfusionError` becomes a one-line ``error: ...`` message and exit
 code 2, never a traceback.
+
+Who imports it: the ``lcfusion`` console script (``main``) and the end-to-end tests; command
+modules import :mod:`lcfusion.app.bootstrap` and the services, never an adapter's class.
 """
 
 from __future__ import annotations

@@ -69,10 +69,9 @@ def register(subparsers: Any) -> None:
 
 def bag_info_command(args: argparse.Namespace) -> int:
     """Print what the bag holds (a table, or JSON with ``--json``)."""
-    from lcfusion.adapters.rosbag import BagReader, bag_info
+    from lcfusion.app.bootstrap import describe_bag
 
-    with BagReader(args.bag) as reader:
-        info = bag_info(reader)
+    info = describe_bag(args.bag)
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
@@ -93,26 +92,14 @@ def bag_info_command(args: argparse.Namespace) -> int:
 
 
 def detect_bag_command(args: argparse.Namespace) -> int:
-    """Run :func:`lcfusion.app.bag_run.run_bag`; exit 0 when the whole bag was read."""
-    from lcfusion.app.bag_run import (
-        DEFAULT_SYNC,
-        BagRunOptions,
-        pipeline_detector_factory,
-        run_bag,
-    )
+    """Run :func:`lcfusion.app.bootstrap.detect_bag`; exit 0 when the whole bag was read."""
+    from lcfusion.app.bag_run import DEFAULT_SYNC, BagRunOptions
+    from lcfusion.app.bootstrap import detect_bag, load_camera, load_extrinsic
     from lcfusion.app.config import detector_config_with_overrides
     from lcfusion.core.sync import SyncConfig
 
-    extrinsic = None
-    if args.extrinsic is not None:
-        from lcfusion.adapters.formats.extrinsic import load_extrinsic
-
-        extrinsic = load_extrinsic(args.extrinsic)
-    camera = None
-    if args.camera is not None:
-        from lcfusion.adapters.formats.camera_info import load_camera_info
-
-        camera = load_camera_info(args.camera)
+    extrinsic = None if args.extrinsic is None else load_extrinsic(args.extrinsic)
+    camera = None if args.camera is None else load_camera(args.camera)
     options = BagRunOptions(
         out_dir=args.out,
         every=args.every,
@@ -131,16 +118,12 @@ def detect_bag_command(args: argparse.Namespace) -> int:
             slop_s=args.slop, offset_s=args.offset, max_delay_s=DEFAULT_SYNC.max_delay_s
         ),
     )
-    factory = None
-    if not args.no_camera:
-        factory = pipeline_detector_factory(
-            detector_config_with_overrides(
-                args.config,
-                model={"name": args.model, "device": args.device},
-                pipeline={"selection": "all" if args.all else None},
-            )
-        )
-    summary = run_bag(args.bag, options, factory, progress=not args.quiet)
+    config = detector_config_with_overrides(
+        args.config,
+        model={"name": args.model, "device": args.device},
+        pipeline={"selection": "all" if args.all else None},
+    )
+    summary = detect_bag(args.bag, options, config, progress=not args.quiet)
     labels = summary.label_counts
     print(
         f"{summary.status}: {summary.frames_processed} frames ({summary.mode}), "

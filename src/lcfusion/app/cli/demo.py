@@ -9,7 +9,6 @@ ROS 1 bag. ``--list`` prints the bundled scenarios.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -80,31 +79,14 @@ def register(subparsers: Any) -> None:
 
 
 def _live_view(headless: bool) -> Callable[[UInt8Image], None] | None:
-    """A matplotlib window showing the annotated camera, or ``None`` when headless."""
+    """The live camera window, or ``None`` when headless (asked, or no display/GUI backend)."""
     if headless:
         return None
-    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    import matplotlib
+    from lcfusion.adapters.render import open_live_view
 
-    backend = matplotlib.get_backend().lower()
-    if not has_display or backend in ("agg", "pdf", "svg", "ps", "cairo", "template"):
+    show = open_live_view()
+    if show is None:
         print("no display or GUI backend: running headless", file=sys.stderr)
-        return None
-    import matplotlib.pyplot as plt
-
-    plt.ion()
-    figure, axes = plt.subplots(num="lcfusion demo")
-    axes.set_axis_off()
-    shown: list[Any] = []
-
-    def show(image: UInt8Image) -> None:
-        if shown:
-            shown[0].set_data(image)
-        else:
-            shown.append(axes.imshow(image))
-        figure.canvas.draw_idle()
-        plt.pause(0.001)
-
     return show
 
 
@@ -128,7 +110,8 @@ def demo_command(args: argparse.Namespace) -> int:
         for name in list_scenarios():
             print(name)
         return 0
-    from lcfusion.app.demo import DemoOptions, run_demo
+    from lcfusion.app.bootstrap import run_demo
+    from lcfusion.app.demo import DemoOptions
 
     options = DemoOptions(
         scenario=args.scenario,
@@ -147,7 +130,8 @@ def demo_command(args: argparse.Namespace) -> int:
 
 def record_sim_command(args: argparse.Namespace) -> int:
     """Run ``lcfusion record-sim``."""
-    from lcfusion.app.demo import DemoOptions, run_demo
+    from lcfusion.app.bootstrap import run_demo
+    from lcfusion.app.demo import DemoOptions
     from lcfusion.errors import BagError
 
     if args.out.exists():

@@ -81,6 +81,7 @@ def _settings(args: argparse.Namespace) -> DetectorConfig:
 def detect_command(args: argparse.Namespace) -> int:
     """Run one detection; print a table (or JSON with --json) and write the output files."""
     from lcfusion.adapters.classifiers import describe_classifier
+    from lcfusion.adapters.formats.records import frame_json
     from lcfusion.app.bootstrap import build_pipeline
     from lcfusion.app.detect_files import load_detect_inputs, write_detect_outputs
 
@@ -90,7 +91,7 @@ def detect_command(args: argparse.Namespace) -> int:
     result = pipeline.detect(inputs.scan, inputs.image)
     outputs = write_detect_outputs(result, inputs, args.out)
     if args.json:
-        print(result.to_json())
+        print(frame_json(result))
         return 0
     print(
         f"{len(result.clusters)} clusters, {len(result.selected)} selected, "

@@ -46,13 +46,12 @@ def localise_command(args: argparse.Namespace) -> int:
     """Run the localisation stage on one scan file and print the clusters."""
     from pydantic import ValidationError
 
+    from lcfusion.adapters.formats.records import cluster_record
     from lcfusion.adapters.formats.scan_file import load_scan
-    from lcfusion.app.config import describe_validation_error
     from lcfusion.app.localisation import localise
-    from lcfusion.app.serialize import cluster_record
     from lcfusion.core.clustering import ClusteringConfig, select_clusters
     from lcfusion.core.proposals import propose_boxes
-    from lcfusion.errors import ConfigError
+    from lcfusion.errors import ConfigError, describe_validation_error
 
     try:
         config = ClusteringConfig(
@@ -85,9 +84,10 @@ def localise_command(args: argparse.Namespace) -> int:
             ]
         records.append(record)
     if args.plot is not None:
-        from lcfusion.adapters.render import plot_scan_topdown
+        from lcfusion.adapters.formats.image import save_image_rgb
+        from lcfusion.adapters.render import draw_topdown
 
-        plot_scan_topdown(scan, clusters, args.plot, highlight=sorted(selected))
+        save_image_rgb(draw_topdown(scan, clusters, selected=sorted(selected)), args.plot)
     if args.json:
         print(json.dumps({"clusters": records}))
         return 0

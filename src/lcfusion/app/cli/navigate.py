@@ -40,18 +40,21 @@ def register(subparsers: Any) -> None:
 
 def navigate_2d_command(args: argparse.Namespace) -> int:
     """Run the mission; exit code 0 when the goal was reached, 1 otherwise."""
+    from lcfusion.adapters.sim.world2d_spec import load_world_spec
+    from lcfusion.app.bootstrap import build_oracle_2d, build_sim_2d
     from lcfusion.app.mission import InterestConfig
-    from lcfusion.app.navigate2d import load_world_spec, run_navigate_2d
+    from lcfusion.app.navigate2d import run_navigate_2d
     from lcfusion.errors import ConfigError
 
     if args.dwell < 0.0 or args.timeout <= 0.0:
         raise ConfigError(f"need --dwell >= 0 and --timeout > 0, got {args.dwell}, {args.timeout}")
-    spec = load_world_spec(args.world) if args.world is not None else None
+    sim = build_sim_2d(load_world_spec(args.world) if args.world is not None else None)
     x, y, theta_deg = args.goal
     result = run_navigate_2d(
         args.out,
+        sim,
+        build_oracle_2d(sim),
         goal=(x, y, math.radians(theta_deg)),
-        spec=spec,
         controller=args.controller,
         interest=InterestConfig(labels=tuple(args.labels), dwell_s=args.dwell),
         timeout_s=args.timeout,

@@ -19,7 +19,7 @@ __all__ = ["register", "ros_detect_command", "ros_navigate_command"]
 
 def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--params", type=Path, help="settings YAML (layout: lcfusion.app.ros_node.RosNodeConfig)"
+        "--params", type=Path, help="settings YAML (layout: lcfusion.app.config.RosNodeConfig)"
     )
     parser.add_argument("--name", default="lcfusion", help="ROS node name (default: lcfusion)")
     parser.add_argument("--model", help="efficientnet_lite0, resnet18 or a .onnx file")
@@ -106,12 +106,14 @@ def _check_remaps(remaps: list[str]) -> None:
 
 def ros_detect_command(args: argparse.Namespace) -> int:
     """Run the detection node until SIGINT; print a one-line JSON summary at the end."""
-    from lcfusion.app.ros_node import merge_settings, run_detect, start_node
+    from lcfusion.app.bootstrap import build_ros_detect, start_ros_node
+    from lcfusion.app.config import merge_node_config
+    from lcfusion.app.ros_node import run_detect
 
     _check_remaps(args.remaps)
-    config = start_node(args.name, args.params, [sys.argv[0], *args.remaps])
-    config = merge_settings(config, _overrides(args))
-    summary = run_detect(config)
+    config = start_ros_node(args.name, args.params, [sys.argv[0], *args.remaps])
+    config = merge_node_config(config, _overrides(args))
+    summary = run_detect(build_ros_detect(config), annotate=config.ros.annotate)
     latencies = sorted(summary.latency_ms)
     median = latencies[len(latencies) // 2] if latencies else None
     print(
@@ -134,13 +136,16 @@ def ros_navigate_command(args: argparse.Namespace) -> int:
 
     Exit code 0 when the goal was reached, 1 otherwise (timeout, interrupted).
     """
-    from lcfusion.app.ros_node import merge_settings, run_navigate, start_node
+    from lcfusion.app.bootstrap import build_ros_navigate, start_ros_node
+    from lcfusion.app.config import merge_node_config
+    from lcfusion.app.ros_node import run_navigate
     from lcfusion.core.types import Pose2D
 
     _check_remaps(args.remaps)
-    config = start_node(args.name, args.params, [sys.argv[0], *args.remaps])
-    config = merge_settings(config, _overrides(args))
-    result = run_navigate(config, Pose2D(*args.goal))
+    config = start_ros_node(args.name, args.params, [sys.argv[0], *args.remaps])
+    config = merge_node_config(config, _overrides(args))
+    ports, base, clock = build_ros_navigate(config)
+    result = run_navigate(ports, base, clock, config.navigation, Pose2D(*args.goal))
     pose = result.final_pose
     print(
         json.dumps(

@@ -1,7 +1,10 @@
 """Calibration: camera intrinsics (Zhang), the DLT, and the laser→camera extrinsic.
 
 Pure maths on arrays (numpy, scipy, OpenCV); reading images and scans lives in
-:mod:`lcfusion.adapters.calibration_io`.
+:mod:`lcfusion.adapters.formats.calibration_files`.
+
+Who imports it: everyone (the calibration service, the file sets of
+:mod:`lcfusion.adapters.formats`); it imports only the rest of ``lcfusion.core``.
 """
 
 from __future__ import annotations

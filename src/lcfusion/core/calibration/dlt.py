@@ -193,12 +193,6 @@ class DltResult:
         """Number of correspondences."""
         return int(self.residuals_px.shape[0])
 
-    @property
-    def camera_centre(self) -> FloatArray:
-        """The camera centre in world coordinates, C = −Rᵀ·t."""
-        centre: FloatArray = -self.R.T @ self.t
-        return centre
-
 
 def _rms(residuals: FloatArray) -> float:
     return float(math.sqrt(np.mean(np.sum(residuals**2, axis=1))))

@@ -13,6 +13,9 @@ laser range finder", IROS 2004). With a planar scan, a motion of the laser perpe
 every board normal leaves the residuals unchanged: if all board normals lie in one plane
 (typically vertical boards and a horizontal scan), the laser's height, roll and pitch are
 unobservable and are held at the initial guess while its in-plane pose (x, y, yaw) is solved.
+
+One concern, the laser→camera extrinsic (measured, PnP, board-based), so the module is
+longer than most.
 """
 
 from __future__ import annotations

@@ -11,6 +11,9 @@ skew) with warnings when they or the number of images are too low.
 Frames: the board frame has its origin at the first inner corner, x along a row of the
 pattern (``cols`` corners), y along a column (``rows`` corners), z into the board; metres.
 Pixels follow OpenCV (u right, v down, (0, 0) the centre of the top-left pixel).
+
+One concern, camera intrinsics by Zhang's method (board detection, calibration, report), so
+the module is longer than most.
 """
 
 from __future__ import annotations

@@ -2,6 +2,9 @@
 
 Pure maths over the core types (:class:`~lcfusion.core.types.Pose2D`,
 :class:`~lcfusion.core.types.Twist`, :class:`~lcfusion.core.types.LaserScan`); no I/O.
+
+Who imports it: everyone (the missions, the simulators, benchmarks); it imports only the
+rest of ``lcfusion.core``.
 """
 
 from __future__ import annotations

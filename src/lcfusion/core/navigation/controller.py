@@ -22,6 +22,9 @@ and wheel limits (:func:`~lcfusion.core.navigation.kinematics.limit_twist`); sto
 immediate (the base's own braking applies).
 
 Frames: poses are world (odometry) frame, scans laser frame, forces robot frame.
+
+One concern, the navigation controller (mode switch, escape, guard, watchdog), so the module
+is longer than most.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from lcfusion.adapters.synthetic_scene import Poster, SceneRig, make_scene
+from lcfusion.adapters.sim.synthetic_scene import Poster, SceneRig, make_scene
 from lcfusion.core.geometry import laser_to_camera, project_points, scan_to_points
 from lcfusion.errors import ScanError
 

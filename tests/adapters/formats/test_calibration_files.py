@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from tests.core.calibration_scenes import BOARD, render_board
 
-from lcfusion.adapters.calibration_io import (
+from lcfusion.adapters.formats.calibration_files import (
     detect_boards_in_files,
     find_board_pairs,
     load_board_pairs,

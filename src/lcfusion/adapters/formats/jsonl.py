@@ -1,0 +1,196 @@
+"""JSON Lines files: append-only, one object per line, safe to resume after a crash.
+
+:class:`JsonLinesFile` writes one strict-JSON object per line and flushes it, so a crash or
+Ctrl-C loses nothing already written; :meth:`JsonLinesFile.close` also ``fsync``\\s the file.
+Opened to ``append`` (a resumed run), it first keeps the longest prefix of complete lines that
+the caller accepts and cuts off the rest (a half-written last line, or damage), so the file
+holds only whole records again. :class:`JsonlDetectionSink` is the
+:class:`~lcfusion.core.ports.DetectionSink` over such a file, writing each
+:class:`~lcfusion.core.frames.FrameRecord` in the schema of
+:mod:`lcfusion.adapters.formats.records`; :func:`read_json_lines` reads one back.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import Counter
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import IO, Any, Literal
+
+from lcfusion.adapters.formats.records import record_document
+from lcfusion.core.frames import FrameRecord
+from lcfusion.errors import FormatError
+
+__all__ = [
+    "JsonLinesFile",
+    "JsonlDetectionSink",
+    "LineCheck",
+    "OpenMode",
+    "WarningLog",
+    "read_json_lines",
+]
+
+#: How a :class:`JsonLinesFile` opens: ``replace`` starts an empty file, ``append`` keeps the
+#: file's complete lines (see :class:`JsonLinesFile`) and adds after them.
+OpenMode = Literal["replace", "append"]
+
+#: A test a kept line must pass on ``append``; the first line failing it ends the kept part.
+LineCheck = Callable[[dict[str, Any]], bool]
+
+
+def _accept_any(_document: dict[str, Any]) -> bool:
+    return True
+
+
+class JsonLinesFile:
+    """An append-only JSON Lines file.
+
+    Args:
+        path: the file (its folder is created).
+        mode: ``"replace"`` truncates (or creates) it; ``"append"`` keeps every complete line
+            up to the first that is not a JSON object passing ``check`` (or not ended by a
+            newline), cuts off everything from there, and appends after the kept lines.
+        check: on ``append``, which complete objects count as records (default: any).
+
+    Attributes:
+        kept: on ``append``, how many lines were kept; ``last``: the last kept object, or
+            ``None``.
+
+    Raises:
+        FormatError: the file cannot be opened or written.
+    """
+
+    def __init__(self, path: Path, mode: OpenMode, check: LineCheck | None = None) -> None:
+        self.path = path
+        self.kept = 0
+        self.last: dict[str, Any] | None = None
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if mode == "append" and path.exists():
+                self._keep_complete_lines(check if check is not None else _accept_any)
+            self._handle: IO[str] | None = path.open(
+                "a" if mode == "append" else "w", encoding="utf-8"
+            )
+        except OSError as err:
+            raise FormatError(f"cannot open {path} for writing: {err.strerror}") from err
+
+    def _keep_complete_lines(self, check: LineCheck) -> None:
+        data = self.path.read_bytes()
+        good_end = 0
+        for line in data.splitlines(keepends=True):
+            if not line.endswith(b"\n"):
+                break
+            try:
+                document = json.loads(line)
+            except ValueError:
+                break
+            if not isinstance(document, dict) or not check(document):
+                break
+            good_end += len(line)
+            self.kept += 1
+            self.last = document
+        if good_end < len(data):
+            with self.path.open("r+b") as handle:
+                handle.truncate(good_end)
+
+    def write(self, document: Mapping[str, object]) -> None:
+        """Append one object as a line of strict JSON (no NaN) and flush it.
+
+        Raises:
+            FormatError: the file was closed, or the object holds a non-finite number.
+        """
+        if self._handle is None:
+            raise FormatError(f"{self.path} is closed")
+        try:
+            line = json.dumps(document, allow_nan=False)
+        except ValueError as err:
+            raise FormatError(f"cannot write a record to {self.path}: {err}") from err
+        self._handle.write(line + "\n")
+        self._handle.flush()
+
+    def close(self) -> None:
+        """Flush, ``fsync`` and close the file (idempotent)."""
+        if self._handle is None:
+            return
+        handle, self._handle = self._handle, None
+        handle.flush()
+        os.fsync(handle.fileno())
+        handle.close()
+
+
+class JsonlDetectionSink:
+    """The JSON Lines :class:`~lcfusion.core.ports.DetectionSink`: one record per line.
+
+    Args:
+        path: the ``detections.jsonl`` file.
+        mode: ``"replace"`` or ``"append"`` (resume: keeps the complete records; see
+            :class:`JsonLinesFile`).
+        check: on ``append``, which kept objects count as records (default: any).
+    """
+
+    def __init__(self, path: Path, mode: OpenMode = "replace", check: LineCheck | None = None):
+        self._file = JsonLinesFile(path, mode, check)
+        self.written = 0
+
+    @property
+    def path(self) -> Path:
+        """The file written."""
+        return self._file.path
+
+    @property
+    def last_kept(self) -> dict[str, Any] | None:
+        """On ``append``: the last record kept from the earlier run, or ``None``."""
+        return self._file.last
+
+    def write(self, record: FrameRecord) -> None:
+        """Append ``record`` (the :mod:`~lcfusion.adapters.formats.records` schema), flushed."""
+        self._file.write(record_document(record))
+        self.written += 1
+
+    def close(self) -> None:
+        """Flush, ``fsync`` and close the file."""
+        self._file.close()
+
+
+class WarningLog:
+    """``warnings.jsonl``: one line per message or frame a run could not use, and why.
+
+    Each line is ``{"kind", "message", "stamp", "topic"}`` (``stamp`` in seconds or ``null``);
+    :attr:`counts` tallies this run's warnings by kind.
+    """
+
+    def __init__(self, path: Path, mode: OpenMode = "replace") -> None:
+        self._file = JsonLinesFile(path, mode)
+        self.counts: Counter[str] = Counter()
+
+    @property
+    def path(self) -> Path:
+        """The file written."""
+        return self._file.path
+
+    def warn(self, kind: str, message: str, stamp_s: float | None, topic: str | None) -> None:
+        """Write one warning line and count it."""
+        self.counts[kind] += 1
+        self._file.write({"kind": kind, "message": message, "stamp": stamp_s, "topic": topic})
+
+    def close(self) -> None:
+        """Flush, ``fsync`` and close the file."""
+        self._file.close()
+
+
+def read_json_lines(path: Path) -> Iterator[dict[str, Any]]:
+    """Every complete, parseable object line of ``path`` (none when it does not exist)."""
+    if not path.exists():
+        return
+    with path.open(encoding="utf-8") as handle:
+        for line in handle:
+            if not line.endswith("\n"):
+                continue
+            try:
+                document = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(document, dict):
+                yield document

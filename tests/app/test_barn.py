@@ -1,0 +1,85 @@
+"""BARN episodes on the mission loop: outcomes, the end rules, the bench script."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lcfusion.adapters.sim.barn import BARN_GOAL, BarnWorlds, barn_controllers
+from lcfusion.app.barn import run_barn_episode
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_both_controllers_run_a_world_to_a_valid_outcome(barn_worlds: BarnWorlds) -> None:
+    configs = barn_controllers()
+    lcfusion = run_barn_episode(barn_worlds, 90, configs["lcfusion"], record=True)
+    assert lcfusion.status == "success"
+    assert 0.0 < lcfusion.metric <= 0.5
+    assert lcfusion.trajectory[0].mode == "p_control"
+    thesis = run_barn_episode(barn_worlds, 90, configs["thesis"])
+    assert thesis.status in {"success", "collision", "timeout"}
+    assert thesis.metric == 0.0 or thesis.status == "success"
+
+
+def test_the_first_contact_ends_the_episode_also_in_the_last_period(
+    barn_worlds: BarnWorlds,
+) -> None:
+    thesis = barn_controllers()["thesis"]
+    # the thesis' controller touches a cylinder of world 1 between 3.1 s and 3.2 s
+    assert run_barn_episode(barn_worlds, 1, thesis).time_s == pytest.approx(3.2)
+    last_period = run_barn_episode(barn_worlds, 1, thesis, timeout_s=3.2)
+    assert last_period.status == "collision"
+    assert last_period.time_s == pytest.approx(3.2)
+    before = run_barn_episode(barn_worlds, 1, thesis, timeout_s=3.1)
+    assert (before.status, before.metric) == ("timeout", 0.0)
+    assert before.time_s == pytest.approx(3.1)
+
+
+def test_success_is_the_first_frame_within_1_m_before_the_timeout(
+    barn_worlds: BarnWorlds,
+) -> None:
+    lcfusion = barn_controllers()["lcfusion"]
+    episode = run_barn_episode(barn_worlds, 90, lcfusion, record=True)
+    assert episode.status == "success"
+    assert episode.time_s == pytest.approx(11.1)
+    last = episode.trajectory[-1]
+    assert math.hypot(last.x_m - BARN_GOAL.x_m, last.y_m - BARN_GOAL.y_m) >= 1.0
+    # reaching the goal at the timeout instant is a timeout, as in BARN's run.py
+    at_timeout = run_barn_episode(barn_worlds, 90, lcfusion, timeout_s=11.1)
+    assert (at_timeout.status, at_timeout.metric) == ("timeout", 0.0)
+    assert run_barn_episode(barn_worlds, 90, lcfusion, record=False).trajectory == []
+
+
+@pytest.mark.slow
+def test_bench_script_prints_the_json_contract_last(shared_data: Path, tmp_path: Path) -> None:
+    run = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "bench" / "barn.py"),
+            "--json",
+            "--worlds",
+            "90-91",
+            "--workers",
+            "2",
+            "--plots",
+            "90",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
+    summary = json.loads(run.stdout.strip().splitlines()[-1])
+    assert summary["worlds"] == 2
+    for name in ("thesis", "lcfusion"):
+        assert set(summary[name]) == {"success", "collisions", "timeouts", "metric"}
+        assert 0.0 <= summary[name]["success"] <= 1.0
+    assert (tmp_path / "barn_world_090.png").stat().st_size > 10_000
