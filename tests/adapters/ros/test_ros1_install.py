@@ -8,22 +8,7 @@ import sys
 
 import pytest
 from ros_helpers import REPO
-
-#: The ROS 1 Python packages (Debian's); ``rosbags``, the pure-Python bag library, is not one.
-ROS_PACKAGES = (
-    "genpy",
-    "geometry_msgs",
-    "nav_msgs",
-    "rosbag",
-    "rosgraph",
-    "roslib",
-    "rospy",
-    "sensor_msgs",
-    "std_msgs",
-    "tf2_msgs",
-    "tf2_ros",
-    "visualization_msgs",
-)
+from tests.test_architecture import ROS_PACKAGES
 
 
 def _python(code: str, **env: str) -> subprocess.CompletedProcess[str]:
