@@ -22,6 +22,7 @@ time, at most ``SyncConfig.max_pending`` pending per stream.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -297,15 +298,7 @@ class _Run:
             if self.video is not None:
                 self.video.write(picture)
             timing["render"] = (time.perf_counter() - start) * 1e3
-        timed = FrameResult(
-            result.stamp_s,
-            result.clusters,
-            result.selected,
-            result.detections,
-            timing,
-            result.n_forward_passes,
-            result.n_reused,
-        )
+        timed = dataclasses.replace(result, timing_ms=timing)
         self.parts.sink.write(FrameRecord(timed, index, frame.image_stamp_s, frame_file=frame_name))
         self.frames_this_run += 1
 

@@ -14,7 +14,7 @@ import functools
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import yaml
@@ -23,28 +23,6 @@ from lcfusion.adapters.classifiers import BUILTIN_MODELS, load_classifier
 from lcfusion.adapters.classifiers.catalog import builtin_spec
 from lcfusion.adapters.formats.camera_info import load_camera_info
 from lcfusion.adapters.formats.extrinsic import load_extrinsic as read_extrinsic
-from lcfusion.adapters.formats.jsonl import JsonlDetectionSink, OpenMode, WarningLog
-from lcfusion.adapters.render.video import VideoWriter
-from lcfusion.adapters.ros import (
-    RosClock,
-    RosDetectionSink,
-    RosRobotBase,
-    RosSensorSource,
-    init_node,
-    lookup_extrinsic,
-    read_private_params,
-)
-from lcfusion.adapters.rosbag.frames import BagFrames
-from lcfusion.adapters.rosbag.info import bag_info, select_topics
-from lcfusion.adapters.rosbag.reader import BagReader
-from lcfusion.adapters.rosbag.recorder import FrameBagRecorder
-from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim, LaserSpec
-from lcfusion.adapters.sim.oracle import OracleDetector
-from lcfusion.adapters.sim.scenario import Scenario, load_scenario
-from lcfusion.adapters.sim.simulator import MujocoSimulator
-from lcfusion.adapters.sim.world2d_spec import World2DSpec
-from lcfusion.app import bag_run
-from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, DetectorFactory
 from lcfusion.app.config import (
     DetectorConfig,
     ModelConfig,
@@ -52,23 +30,23 @@ from lcfusion.app.config import (
     RosSettings,
     load_node_config,
 )
-from lcfusion.app.demo import (
-    DemoOptions,
-    DemoParts,
-    DemoResult,
-    detector_config_for,
-    mission_config_for,
-    report_json,
-    run_scenario,
-    score_run,
-    write_report,
-)
 from lcfusion.app.pipeline import DetectionPipeline, LocalisationDetector
-from lcfusion.app.ros_node import LivePorts
 from lcfusion.core.ports import Classifier, FrameDetector
 from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import CameraModel, Extrinsic, Transform3D, UInt8Image
 from lcfusion.errors import ConfigError
+
+if TYPE_CHECKING:
+    # The parts of one service each: imported where they are built, so that importing this
+    # module (and ``lcfusion``, whose public ``build_pipeline`` lives here) stays light.
+    from lcfusion.adapters.ros import RosClock, RosDetectionSink, RosRobotBase, RosSensorSource
+    from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim
+    from lcfusion.adapters.sim.oracle import OracleDetector
+    from lcfusion.adapters.sim.scenario import Scenario
+    from lcfusion.adapters.sim.world2d_spec import World2DSpec
+    from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, DetectorFactory
+    from lcfusion.app.demo import DemoOptions, DemoResult
+    from lcfusion.app.ros_node import LivePorts
 
 __all__ = [
     "DetectorCache",
@@ -239,6 +217,9 @@ def describe_bag(bag_path: str | Path) -> dict[str, object]:
     Raises:
         BagError: the bag cannot be read.
     """
+    from lcfusion.adapters.rosbag.info import bag_info
+    from lcfusion.adapters.rosbag.reader import BagReader
+
     with BagReader(bag_path) as reader:
         return bag_info(reader)
 
@@ -275,6 +256,13 @@ def detect_bag(
         BagError: an unreadable bag, no LaserScan topic, images without camera_info.
         ConfigError: bad options, or an output folder holding a run without ``resume``.
     """
+    from lcfusion.adapters.formats.jsonl import JsonlDetectionSink, OpenMode, WarningLog
+    from lcfusion.adapters.render.video import VideoWriter
+    from lcfusion.adapters.rosbag.frames import BagFrames
+    from lcfusion.adapters.rosbag.info import select_topics
+    from lcfusion.adapters.rosbag.reader import BagReader
+    from lcfusion.app import bag_run
+
     out = Path(options.out_dir)
     with BagReader(bag_path) as reader:
         selection = select_topics(
@@ -329,6 +317,9 @@ def build_sim_2d(spec: World2DSpec | None = None) -> Kinematic2DSim:
     The robot is ``spec``'s disc at its start pose, with the default laser (range-noise seed
     0, so a run is deterministic).
     """
+    from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim, LaserSpec
+    from lcfusion.adapters.sim.world2d_spec import World2DSpec
+
     spec = spec if spec is not None else World2DSpec()
     return Kinematic2DSim(
         spec.build(),
@@ -341,6 +332,8 @@ def build_sim_2d(spec: World2DSpec | None = None) -> Kinematic2DSim:
 
 def build_oracle_2d(sim: Kinematic2DSim) -> OracleDetector:
     """The perfect detector of ``sim``'s labelled objects (navigate-2d's FrameDetector)."""
+    from lcfusion.adapters.sim.oracle import OracleDetector
+
     return OracleDetector(sim)
 
 
@@ -392,6 +385,22 @@ def run_demo(
         ClassifierError: the classifier cannot be built.
         ConfigError: ``options.seconds`` is not positive.
     """
+    from lcfusion.adapters.formats.jsonl import JsonlDetectionSink
+    from lcfusion.adapters.render.video import VideoWriter
+    from lcfusion.adapters.rosbag.recorder import FrameBagRecorder
+    from lcfusion.adapters.sim.scenario import load_scenario
+    from lcfusion.adapters.sim.simulator import MujocoSimulator
+    from lcfusion.app.demo import (
+        DemoParts,
+        DemoResult,
+        detector_config_for,
+        mission_config_for,
+        report_json,
+        run_scenario,
+        score_run,
+        write_report,
+    )
+
     wall_start = time.perf_counter()
     scenario = load_scenario(options.scenario)
     if options.seconds is not None and not options.seconds > 0.0:
@@ -454,6 +463,8 @@ def start_ros_node(
         RosError: rospy missing or no master reachable.
         ConfigError: invalid settings.
     """
+    from lcfusion.adapters.ros import init_node, read_private_params
+
     init_node(name, argv)
     return load_node_config(params_path, read_private_params())
 
@@ -464,6 +475,8 @@ def build_ros_source(
     odom_timeout_s: float | None = None,
 ) -> RosSensorSource:
     """The live source over ``settings.topics`` (``init_node`` first; modes: see the class)."""
+    from lcfusion.adapters.ros import RosSensorSource
+
     topics = settings.topics
     return RosSensorSource(
         topics.scan,
@@ -481,6 +494,8 @@ def build_ros_source(
 
 def build_ros_sink(settings: RosSettings, laser_frame: str) -> RosDetectionSink:
     """The live sink; markers in ``settings.laser_frame``, else in the scans' ``laser_frame``."""
+    from lcfusion.adapters.ros import RosDetectionSink
+
     topics = settings.topics
     return RosDetectionSink(
         topics.detections,
@@ -492,6 +507,8 @@ def build_ros_sink(settings: RosSettings, laser_frame: str) -> RosDetectionSink:
 
 def build_ros_base(settings: RosSettings) -> RosRobotBase:
     """The robot base publishing on ``settings.topics.cmd_vel`` (``init_node`` first)."""
+    from lcfusion.adapters.ros import RosRobotBase
+
     return RosRobotBase(settings.topics.cmd_vel, settings.command_timeout_s)
 
 
@@ -505,6 +522,8 @@ def resolve_ros_extrinsic(settings: RosSettings, laser_frame: str, camera_frame:
         FormatError: the YAML file is missing or malformed.
         RosError: the TF transform is not available within ``settings.wait_timeout_s``.
     """
+    from lcfusion.adapters.ros import lookup_extrinsic
+
     if settings.extrinsic_yaml:
         return load_extrinsic(settings.extrinsic_yaml)
     return lookup_extrinsic(
@@ -517,6 +536,8 @@ def resolve_ros_extrinsic(settings: RosSettings, laser_frame: str, camera_frame:
 def _live_ports(
     config: RosNodeConfig, source: RosSensorSource, classifier: Classifier | None
 ) -> LivePorts:
+    from lcfusion.app.ros_node import LivePorts
+
     return LivePorts(
         source=source,
         detectors=DetectorCache(config.detector, classifier),
@@ -537,6 +558,8 @@ def build_ros_navigate(
     """The ports of ``ros navigate``: a scans-mode source (odometry older than the watchdog's
     ``odom_timeout_s`` counts as missing), the detector cache, sink and extrinsic, the robot
     base and the ROS clock (``init_node`` first)."""
+    from lcfusion.adapters.ros import RosClock
+
     watchdog = config.navigation.controller.watchdog
     source = build_ros_source(
         config.ros, "scans", watchdog.odom_timeout_s if watchdog.enabled else None

@@ -55,8 +55,7 @@ class JsonLinesFile:
         check: on ``append``, which complete objects count as records (default: any).
 
     Attributes:
-        kept: on ``append``, how many lines were kept; ``last``: the last kept object, or
-            ``None``.
+        last: on ``append``, the last kept object, or ``None``.
 
     Raises:
         FormatError: the file cannot be opened or written.
@@ -64,7 +63,6 @@ class JsonLinesFile:
 
     def __init__(self, path: Path, mode: OpenMode, check: LineCheck | None = None) -> None:
         self.path = path
-        self.kept = 0
         self.last: dict[str, Any] | None = None
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -89,7 +87,6 @@ class JsonLinesFile:
             if not isinstance(document, dict) or not check(document):
                 break
             good_end += len(line)
-            self.kept += 1
             self.last = document
         if good_end < len(data):
             with self.path.open("r+b") as handle:
@@ -132,7 +129,6 @@ class JsonlDetectionSink:
 
     def __init__(self, path: Path, mode: OpenMode = "replace", check: LineCheck | None = None):
         self._file = JsonLinesFile(path, mode, check)
-        self.written = 0
 
     @property
     def path(self) -> Path:
@@ -147,7 +143,6 @@ class JsonlDetectionSink:
     def write(self, record: FrameRecord) -> None:
         """Append ``record`` (the :mod:`~lcfusion.adapters.formats.records` schema), flushed."""
         self._file.write(record_document(record))
-        self.written += 1
 
     def close(self) -> None:
         """Flush, ``fsync`` and close the file."""
