@@ -241,22 +241,26 @@ def image_from_msg(msg: RosMessage) -> UInt8Image:
             f"{encoding} image {width}x{height} needs step >= {width * channels} and "
             f"{step * height} bytes, got step {step} and {data.size} bytes"
         )
-    pixels = data[: step * height].reshape(height, step)[:, : width * channels]
-    pixels = pixels.reshape(height, width, channels)
-    if key in _BAYER_TO_RGB:
-        import cv2
+    import cv2
 
-        code = getattr(cv2, _BAYER_TO_RGB[key])
+    rows = data[: step * height].reshape(height, step)[:, : width * channels]
+    pixels = np.ascontiguousarray(rows).reshape(height, width, channels)
+    # OpenCV's conversions, not numpy's reversed views: a view copied into a contiguous array
+    # costs ≈ 10× more on the bag runner's hot path, for the same pixels.
+    if key in _BAYER_TO_RGB:
         rgb: UInt8Image = np.asarray(
-            cv2.cvtColor(np.ascontiguousarray(pixels[:, :, 0]), code), dtype=np.uint8
+            cv2.cvtColor(pixels[:, :, 0], getattr(cv2, _BAYER_TO_RGB[key])), dtype=np.uint8
         )
     elif channels == 1:
-        rgb = np.repeat(pixels, 3, axis=2)
+        rgb = np.asarray(cv2.cvtColor(pixels[:, :, 0], cv2.COLOR_GRAY2RGB), dtype=np.uint8)
     elif key in _BGR_ORDER:
-        rgb = pixels[:, :, 2::-1]
+        code = cv2.COLOR_BGR2RGB if channels == 3 else cv2.COLOR_BGRA2RGB
+        rgb = np.asarray(cv2.cvtColor(pixels, code), dtype=np.uint8)
+    elif channels == 4:
+        rgb = np.asarray(cv2.cvtColor(pixels, cv2.COLOR_RGBA2RGB), dtype=np.uint8)
     else:
-        rgb = pixels[:, :, :3]
-    return np.ascontiguousarray(rgb)
+        rgb = pixels
+    return rgb
 
 
 def compressed_image_from_msg(msg: RosMessage) -> UInt8Image:
@@ -277,7 +281,7 @@ def compressed_image_from_msg(msg: RosMessage) -> UInt8Image:
             f"compressed image (format '{fmt}', {data.size} bytes) stamped "
             f"{stamp_of(msg):.6f} s could not be decoded"
         )
-    return np.ascontiguousarray(np.asarray(bgr, dtype=np.uint8)[:, :, ::-1])
+    return np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
 
 
 def camera_from_msg(msg: RosMessage) -> CameraModel:
@@ -451,7 +455,9 @@ def image_to_msg(
     if array.ndim < 2 or array.size == 0:
         raise ImageError(f"an image needs H x W pixels, got shape {array.shape}")
     if key == "bgr8":
-        array = array[:, :, ::-1]
+        import cv2
+
+        array = cv2.cvtColor(array, cv2.COLOR_RGB2BGR)
     elif key in _BAYER_RED_BLUE:
         array = _mosaic(array, key)
     height, width = array.shape[:2]
@@ -489,7 +495,7 @@ def compressed_image_to_msg(
         import cv2
 
         extension = ".jpg" if fmt == "jpeg" else f".{fmt}"
-        ok, encoded = cv2.imencode(extension, np.ascontiguousarray(image[:, :, ::-1]))
+        ok, encoded = cv2.imencode(extension, cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
         if not ok:
             raise ImageError(f"OpenCV could not encode a {image.shape} image as {fmt}")
         data = np.asarray(encoded, dtype=np.uint8).reshape(-1)
