@@ -21,6 +21,15 @@ def shared_data() -> Path:
 
 
 @pytest.fixture(scope="session")
+def leg_tracker(shared_data: Path) -> Path:
+    """The leg_tracker bags of ../shared/data/bags (labelled leg positions, a negative bag)."""
+    folder = shared_data / "bags" / "leg_tracker"
+    if not folder.is_dir():
+        pytest.skip(f"leg_tracker bags not found at {folder}")
+    return folder
+
+
+@pytest.fixture(scope="session")
 def barn_worlds(shared_data: Path) -> BarnWorlds:
     """The 300 BARN worlds of ../shared/data/barn."""
     return BarnWorlds(shared_data / "barn")

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import importlib.util
 from typing import Any
 
+import numpy as np
 import pytest
 
-__all__ = ["require_mujoco", "require_rendering"]
+__all__ = ["require_mujoco", "require_rendering", "segmentation_of"]
 
 
 def require_mujoco() -> Any:
     """The mujoco module (imported with a headless GL backend), or a skip with the reason."""
-    pytest.importorskip("mujoco", reason="MuJoCo is not installed (pip install 'lcfusion[sim]')")
+    # Not pytest.importorskip: importing mujoco before import_mujoco picks the headless GL
+    # backend would leave MuJoCo without one.
+    if importlib.util.find_spec("mujoco") is None:
+        pytest.skip("MuJoCo is not installed (pip install 'lcfusion[sim]')")
     from lcfusion.adapters.sim.simulator import import_mujoco
 
     return import_mujoco()
@@ -27,3 +32,17 @@ def require_rendering() -> Any:
         pytest.skip(f"no headless OpenGL for MuJoCo ({type(err).__name__}: {err})")
     renderer.close()
     return mujoco
+
+
+def segmentation_of(sim: Any, mujoco_module: Any) -> np.ndarray:  # type: ignore[type-arg]
+    """A fresh full-scene MuJoCo segmentation render of ``sim``'s camera (H×W×2: id, type)."""
+    from lcfusion.adapters.sim.world import CAMERA_NAME
+
+    renderer = mujoco_module.Renderer(
+        sim.mj_model, sim.camera_model.height_px, sim.camera_model.width_px
+    )
+    renderer.enable_segmentation_rendering()
+    renderer.update_scene(sim.mj_data, camera=CAMERA_NAME)
+    segmentation = np.array(renderer.render())
+    renderer.close()
+    return segmentation

@@ -20,6 +20,7 @@ __all__ = [
     "ClassifierError",
     "ClusteringError",
     "ConfigError",
+    "EvaluationError",
     "FormatError",
     "ImageError",
     "LcfusionError",
@@ -110,6 +111,10 @@ class SimulationError(LcfusionError):
 
 class RosError(LcfusionError):
     """ROS 1 is unavailable or a ROS interaction failed."""
+
+
+class EvaluationError(LcfusionError):
+    """Ground truth or an evaluation's inputs are invalid."""
 
 
 def describe_validation_error(err: ValidationError) -> str:

@@ -11,6 +11,7 @@ from tests.bag_scenes import OBJECT_X_M, write_scene_bag
 
 from lcfusion.adapters.rosbag import BagReader
 from lcfusion.app.cli import main
+from lcfusion.core.position_recall import RecallSummary, match_positions
 
 LEG_RADIUS_M = 0.15
 
@@ -74,7 +75,7 @@ def test_localisation_only_clusters_every_scan_of_the_old_ccny_bag(
 
 
 def _leg_recall(bag: Path, out: Path) -> tuple[int, int, int]:
-    """(labelled legs within 0.15 m of a cluster centroid, labelled legs, scans)."""
+    """(labelled legs matched one-to-one by a cluster centroid within 0.15 m, legs, scans)."""
     lines = _lines(out)
     with BagReader(bag) as reader:
         # Each label message is written just before its scan (their stamps are 0): pair by order.
@@ -83,14 +84,11 @@ def _leg_recall(bag: Path, out: Path) -> tuple[int, int, int]:
             for m in reader.messages(["/leg_cluster_positions"])
         ]
     assert len(labels) == len(lines)
-    hits = total = 0
+    summary = RecallSummary()
     for legs, line in zip(labels, lines, strict=True):
         centroids = np.array([c["centroid"] for c in line["clusters"]]).reshape(-1, 2)  # type: ignore[attr-defined]
-        for leg in legs:
-            total += 1
-            if centroids.size and np.linalg.norm(centroids - leg, axis=1).min() <= LEG_RADIUS_M:
-                hits += 1
-    return hits, total, len(lines)
+        summary = summary.add(match_positions(centroids, legs, LEG_RADIUS_M))
+    return summary.recalled, summary.labels, summary.scans
 
 
 @pytest.mark.slow

@@ -33,7 +33,7 @@ from lcfusion.app.config import (
 from lcfusion.app.pipeline import DetectionPipeline, LocalisationDetector
 from lcfusion.core.ports import Classifier, FrameDetector
 from lcfusion.core.preprocessing import Preprocessing
-from lcfusion.core.types import CameraModel, Extrinsic, Transform3D, UInt8Image
+from lcfusion.core.types import CameraModel, Extrinsic, Pose2D, Transform3D, UInt8Image
 from lcfusion.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -44,9 +44,13 @@ if TYPE_CHECKING:
     from lcfusion.adapters.sim.oracle import OracleDetector
     from lcfusion.adapters.sim.scenario import Scenario
     from lcfusion.adapters.sim.world2d_spec import World2DSpec
+    from lcfusion.app.bag_eval import BagEvalResult
     from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, DetectorFactory
     from lcfusion.app.demo import DemoOptions, DemoResult
+    from lcfusion.app.evaluation import EvalResult, EvalSimOptions
     from lcfusion.app.ros_node import LivePorts
+    from lcfusion.core.clustering import ClusteringConfig
+    from lcfusion.core.navigation.trajectory import TrajectorySample
 
 __all__ = [
     "DetectorCache",
@@ -61,6 +65,9 @@ __all__ = [
     "build_sim_2d",
     "describe_bag",
     "detect_bag",
+    "evaluate_bag",
+    "evaluate_bag_preset",
+    "evaluate_sim",
     "load_calibration",
     "load_camera",
     "load_extrinsic",
@@ -306,6 +313,63 @@ def detect_bag(
             ),
         )
         return bag_run.run_bag(parts, options, progress)
+
+
+def evaluate_bag(
+    bag_path: str | Path,
+    labels_topic: str | None,
+    scan_topic: str | None = None,
+    clustering: ClusteringConfig | None = None,
+    radius_m: float | None = None,
+    engine: str | None = None,
+) -> BagEvalResult:
+    """Score the laser localisation on a bag against its labelled positions.
+
+    Opens the bag, checks its topics (:func:`lcfusion.adapters.rosbag.labels.select_eval_topics`:
+    with ``labels_topic``, that PoseArray topic and ``scan_topic`` or the bag's only LaserScan
+    topic, paired by order; without, ``scan_topic`` or every LaserScan topic) and hands the
+    samples and the localiser to :func:`lcfusion.app.bag_eval.run_bag_eval`.
+
+    Args:
+        bag_path: the bag file.
+        labels_topic: the ``geometry_msgs/PoseArray`` topic of labelled positions (laser
+            frame), or ``None`` for a bag without labels (recall ``None``).
+        scan_topic: the LaserScan topic to evaluate (default: see above).
+        clustering: the clustering settings (default :class:`ClusteringConfig`).
+        radius_m: the match radius, metres (default
+            :data:`lcfusion.core.position_recall.DEFAULT_RADIUS_M`, 0.15 m).
+        engine: the localisation engine (``"auto"``, ``"numpy"``, ``"numba"``), replacing
+            ``clustering.engine`` when given.
+
+    Raises:
+        BagError: a missing or unreadable bag, a named topic that is not in it (the message
+            lists the topics present) or has the wrong message type, no LaserScan topic,
+            several LaserScan topics with labels but no ``scan_topic``, label and scan
+            counts that differ.
+        ClusteringError: an unknown engine, or ``"numba"`` without numba installed.
+        EvaluationError: a radius that is not a positive finite distance.
+    """
+    from lcfusion.adapters.rosbag.labels import eval_samples, select_eval_topics
+    from lcfusion.adapters.rosbag.reader import BagReader
+    from lcfusion.app.bag_eval import run_bag_eval
+    from lcfusion.app.localisation import localiser_for
+    from lcfusion.core.clustering import ClusteringConfig
+    from lcfusion.core.position_recall import DEFAULT_RADIUS_M
+
+    config = clustering if clustering is not None else ClusteringConfig()
+    localiser = localiser_for(engine if engine is not None else config.engine)
+    if engine is not None:
+        config = config.model_copy(update={"engine": engine})
+    with BagReader(bag_path) as reader:
+        topics = select_eval_topics(reader, labels_topic, scan_topic)
+        return run_bag_eval(
+            eval_samples(reader, topics),
+            localiser,
+            config,
+            topics.scan_topics,
+            topics.labels_topic,
+            DEFAULT_RADIUS_M if radius_m is None else radius_m,
+        )
 
 
 # --- 2D simulation ----------------------------------------------------------------------------
@@ -570,3 +634,216 @@ def build_ros_navigate(
         source.close()  # no subscriptions left behind when the base cannot be advertised
         raise
     return _live_ports(config, source, classifier), base, RosClock()
+
+
+# --- evaluation against ground truth ----------------------------------------------------------
+
+
+def _preset_configs(options: EvalSimOptions) -> list[tuple[str, DetectorConfig]]:
+    """(name, settings) of every preset of ``options``; ``--model`` fills unnamed models."""
+    from lcfusion.app.config import load_detector_config
+    from lcfusion.app.evaluation import PRESETS
+
+    named: list[tuple[str, DetectorConfig, bool]] = [
+        (name, PRESETS[name], False) for name in options.presets
+    ]
+    for path in options.configs:
+        config = load_detector_config(path)
+        named.append((Path(path).stem, config, "model" in config.model_fields_set))
+    model = options.model
+    return [
+        (
+            name,
+            config
+            if model is None or names_model
+            else config.model_copy(
+                update={"model": config.model.model_copy(update={"name": model})}
+            ),
+        )
+        for name, config, names_model in named
+    ]
+
+
+def _eval_scenes(
+    options: EvalSimOptions,
+) -> tuple[list[tuple[str, str, Scenario, tuple[Pose2D, ...]]], str]:
+    """The scenes to evaluate (name, kind, scenario, robot poses) and the catalogue used."""
+    from lcfusion.adapters.sim import scene_generator
+    from lcfusion.adapters.sim.scenario import load_scenario
+    from lcfusion.adapters.sim.truth_frames import drive_poses
+
+    folder = (
+        options.objects
+        if options.objects is not None
+        else (scene_generator.default_catalogue_folder())
+    )
+    if folder is None:
+        catalogue = scene_generator.fallback_catalogue()
+        described = "scikit-image's coffee photo (no photo folder found)"
+    else:
+        catalogue = scene_generator.load_photo_catalogue(folder)
+        described = f"{len(catalogue)} photos in {folder}"
+    plans: list[tuple[str, str, Scenario, tuple[Pose2D, ...]]] = []
+    config = scene_generator.SceneConfig()
+    for index in range(options.n_generated):
+        scene = scene_generator.generate_scene(index, options.seed, catalogue, config)
+        scenario = scene.scenario
+        period = 1.0 / scenario.camera.rate_hz
+        if scene.mode == "static":
+            poses = tuple(p for p in scene.poses for _ in range(config.frames_per_pose))
+        else:
+            segments = [(s.linear_mps, s.angular_radps, s.duration_s) for s in scene.drive]
+            poses = drive_poses(scene.poses[0], segments, period)
+        plans.append((scenario.name, scene.mode, scenario, poses))
+    taken = {name for name, *_ in plans}
+    for name in options.scenarios:
+        scenario = load_scenario(name, goal_optional=True)
+        unique, copy = scenario.name, 2
+        while unique in taken:  # each scene's files and objects stay apart
+            unique, copy = f"{scenario.name}_{copy}", copy + 1
+        taken.add(unique)
+        if unique != scenario.name:
+            scenario = scenario.model_copy(update={"name": unique})
+        plans.append((unique, *_scenario_path(scenario)))
+    return plans, described
+
+
+def _scenario_path(scenario: Scenario) -> tuple[str, Scenario, tuple[Pose2D, ...]]:
+    """A scenario's evaluation path: its mission driven without stops, or its start held.
+
+    With a goal, the robot drives the mission with the potential-field controller and no
+    detector (so it never stops and every preset sees the same frames) and the poses are taken
+    once per camera period; without one it stays at its start for one second of frames.
+    """
+    from lcfusion.adapters.sim.simulator import MujocoSimulator
+    from lcfusion.app.demo import mission_config_for
+    from lcfusion.app.mission import run_mission
+
+    start = scenario.robot.start
+    period = 1.0 / scenario.camera.rate_hz
+    if not scenario.goal_given:
+        held = Pose2D(start.x_m, start.y_m, start.theta_rad)
+        return "held", scenario, (held,) * max(1, round(1.0 / period))
+    config = mission_config_for(scenario)
+    poses: list[Pose2D] = []
+    next_t = 0.0
+
+    def sample(step: TrajectorySample) -> None:
+        nonlocal next_t
+        if step.t_s >= next_t - 1e-9:
+            poses.append(Pose2D(step.x_m, step.y_m, step.theta_rad))
+            next_t += period
+
+    with MujocoSimulator(scenario, render=False, duration_s=config.timeout_s + 1.0) as sim:
+        run_mission(sim, sim, sim, config, detector=None, on_step=sample)
+    return "mission", scenario, tuple(poses)
+
+
+def evaluate_sim(
+    options: EvalSimOptions,
+    classifier: Classifier | None = None,
+    progress: Callable[[str, int], None] | None = None,
+) -> EvalResult:
+    """Run ``lcfusion eval sim``: scenes, presets, scoring and the report.
+
+    Builds the scenes (generated, then the scenario files), one classifier per distinct model
+    (or ``classifier`` for every preset), one fresh pipeline per preset and scene, and the
+    scene files (``scenes/<name>/ground_truth.jsonl``, ``detections_<preset>.jsonl``,
+    ``scenario.yaml``), then runs :func:`lcfusion.app.evaluation.run_evaluation` and writes
+    the report (:func:`lcfusion.app.eval_report.write_eval_report`) into ``options.out_dir``.
+
+    Raises:
+        ConfigError: a settings file is invalid, or the options are.
+        ScenarioError: a scenario file or the photo catalogue is invalid.
+        SimulationError: MuJoCo or its renderer is unavailable.
+        ClassifierError: a classifier cannot be built.
+    """
+    from lcfusion.adapters.formats.eval_files import SceneFiles, clear_previous_evaluation
+    from lcfusion.adapters.sim.scene_generator import dump_scenario
+    from lcfusion.adapters.sim.truth_frames import truth_frames
+    from lcfusion.app.eval_report import write_eval_report
+    from lcfusion.app.evaluation import Preset, SceneFrames, run_evaluation
+    from lcfusion.core.detection_metrics import MatchConfig
+
+    if options.n_generated < 0:
+        raise ConfigError(f"--scenes must be >= 0, got {options.n_generated}")
+    if options.gallery_size < 0:
+        raise ConfigError(f"--gallery must be >= 0, got {options.gallery_size}")
+    configs = _preset_configs(options)
+    plans, catalogue = _eval_scenes(options)
+    if not plans:
+        raise ConfigError("nothing to evaluate: --scenes 0 and no --scenario")
+    classifiers: dict[ModelConfig, Classifier] = {}
+
+    def factory(config: DetectorConfig) -> DetectorFactory:
+        def detector_for(camera: CameraModel, extrinsic: Extrinsic) -> FrameDetector:
+            shared = classifier
+            if shared is None:
+                shared = classifiers.get(config.model)
+                if shared is None:
+                    shared = classifiers[config.model] = build_classifier(config.model)
+            return build_pipeline(camera, extrinsic, config, shared)
+
+        return detector_for
+
+    presets = [Preset(name, config, factory(config)) for name, config in configs]
+    out = options.out_dir
+    scenes_dir = None if out is None else out / "scenes"
+
+    def recorder_for(name: str) -> SceneFiles:
+        assert scenes_dir is not None
+        return SceneFiles(scenes_dir / name)
+
+    if out is not None:
+        clear_previous_evaluation(out)
+    if scenes_dir is not None:
+        for name, _kind, scenario, _poses in plans:
+            (scenes_dir / name).mkdir(parents=True, exist_ok=True)
+            (scenes_dir / name / "scenario.yaml").write_text(
+                dump_scenario(scenario), encoding="utf-8"
+            )
+    scenes = (
+        SceneFrames(name, kind, truth_frames(scenario, poses))
+        for name, kind, scenario, poses in plans
+    )
+    match = MatchConfig()
+    result = run_evaluation(
+        scenes,
+        presets,
+        match,
+        recorder_for=None if scenes_dir is None else recorder_for,
+        gallery_size=options.gallery_size,
+        progress=progress,
+    )
+    if out is not None:
+        write_eval_report(out, result, match, options.command(), catalogue)
+    return result
+
+
+def evaluate_bag_preset(
+    bag_path: str | Path,
+    labels_topic: str | None,
+    scan_topic: str | None = None,
+    preset: str = "lcfusion",
+    config_path: str | Path | None = None,
+    radius_m: float = 0.15,
+) -> BagEvalResult:
+    """Run ``lcfusion eval bag`` with a preset's clustering (or a settings file's).
+
+    Raises:
+        ConfigError: an unknown preset or an invalid settings file.
+        BagError: see :func:`evaluate_bag`.
+    """
+    from lcfusion.app.config import load_detector_config
+    from lcfusion.app.evaluation import PRESETS
+
+    if config_path is not None:
+        config = load_detector_config(config_path)
+    elif preset in PRESETS:
+        config = PRESETS[preset]
+    else:
+        raise ConfigError(f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
+    clustering = config.pipeline.clustering
+    return evaluate_bag(
+        bag_path, labels_topic, scan_topic, clustering, radius_m, engine=clustering.engine
+    )

@@ -182,3 +182,30 @@ def test_footprint_distance_of_a_rotated_box_and_a_cylinder() -> None:
     assert footprint_distance_m(box, 0.0, 0.0) == pytest.approx(2.0 - math.sqrt(0.5))
     assert footprint_distance_m(box, 2.0, 0.1) == 0.0
     assert footprint_distance_m(cylinder, 0.0, 0.0) == pytest.approx(1.5)
+
+
+def test_lighting_defaults_to_the_original_headlight_and_ceiling_light() -> None:
+    lighting = parse_scenario(_minimal()).lighting
+    assert (lighting.headlight_ambient, lighting.headlight_diffuse) == (0.5, 0.4)
+    assert (lighting.ceiling_diffuse, lighting.ceiling_direction) == (0.4, (0.0, 0.0, -1.0))
+    assert all(load_scenario(name).lighting == lighting for name in list_scenarios())
+
+
+def test_lighting_levels_outside_0_to_1_are_rejected_naming_the_field() -> None:
+    with pytest.raises(
+        ScenarioError, match=r"field 'lighting\.headlight_ambient': .*less than or equal to 1"
+    ):
+        parse_scenario(_minimal(lighting={"headlight_ambient": 1.5}))
+    with pytest.raises(ScenarioError, match=r"field 'lighting\.ceiling_diffuse': .*\(got -0\.1\)"):
+        parse_scenario(_minimal(lighting={"ceiling_diffuse": -0.1}))
+    with pytest.raises(ScenarioError, match=r"field 'lighting\.ambient': unknown key"):
+        parse_scenario(_minimal(lighting={"ambient": 0.5}))
+
+
+def test_a_ceiling_light_that_does_not_shine_down_is_rejected() -> None:
+    with pytest.raises(
+        ScenarioError, match=r"point downwards \(negative Z\), got \[1\.0, 0\.0, 0\.0\]"
+    ):
+        parse_scenario(_minimal(lighting={"ceiling_direction": [1.0, 0.0, 0.0]}))
+    with pytest.raises(ScenarioError, match=r"must be finite.*got \[nan, 0\.0, -1\.0\]"):
+        parse_scenario(_minimal(lighting={"ceiling_direction": [math.nan, 0.0, -1.0]}))

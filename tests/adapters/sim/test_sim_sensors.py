@@ -10,9 +10,9 @@ from typing import Any
 import cv2
 import numpy as np
 import pytest
+from tests.sim_support import segmentation_of
 
 from lcfusion.adapters.sim.scenario import Scenario
-from lcfusion.adapters.sim.world import CAMERA_NAME
 from lcfusion.core.geometry import laser_to_camera, project_points
 
 pytestmark = pytest.mark.sim
@@ -75,17 +75,6 @@ def test_laser_noise_has_the_configured_spread_and_follows_the_seed(
     assert np.std(first - clean) == pytest.approx(0.02, rel=0.2)
 
 
-def _segmentation(sim: Any, mujoco_module: Any) -> np.ndarray:
-    renderer = mujoco_module.Renderer(
-        sim.mj_model, sim.camera_model.height_px, sim.camera_model.width_px
-    )
-    renderer.enable_segmentation_rendering()
-    renderer.update_scene(sim.mj_data, camera=CAMERA_NAME)
-    segmentation = np.array(renderer.render())
-    renderer.close()
-    return segmentation
-
-
 @pytest.mark.usefixtures("can_render")
 @pytest.mark.parametrize("pitch_deg", [0.0, 12.0])
 def test_camera_model_projects_a_box_corner_onto_its_rendered_pixel(
@@ -101,7 +90,7 @@ def test_camera_model_projects_a_box_corner_onto_its_rendered_pixel(
         obstacles=[box], camera={"width_px": 320, "height_px": 240, "pitch_down_deg": pitch_deg}
     )
     sim = make_sim(scenario)
-    segmentation = _segmentation(sim, mujoco_module)
+    segmentation = segmentation_of(sim, mujoco_module)
     box_id = mujoco_module.mj_name2id(sim.mj_model, mujoco_module.mjtObj.mjOBJ_GEOM, "obstacle_0")
     rows, cols = np.nonzero(segmentation[..., 0] == box_id)
     laser_height = scenario.laser.height_m

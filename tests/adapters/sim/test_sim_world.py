@@ -12,7 +12,13 @@ import cv2
 import numpy as np
 import pytest
 
-from lcfusion.adapters.sim.scenario import Scenario, load_scenario, parse_scenario
+from lcfusion.adapters.sim.scenario import (
+    LightingSpec,
+    Scenario,
+    list_scenarios,
+    load_scenario,
+    parse_scenario,
+)
 from lcfusion.adapters.sim.world import (
     CAMERA_NAME,
     ROBOT_BODY,
@@ -54,6 +60,39 @@ def test_world_has_walls_solids_robot_and_a_photo_on_every_side_face() -> None:
     quality = root.find("visual/quality")
     assert quality is not None
     assert quality.get("shadowsize") == "0"
+
+
+def test_default_lighting_writes_exactly_the_original_light_lines() -> None:
+    headlight = '  <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>\n'
+    for name in list_scenarios():
+        scenario = load_scenario(name)
+        room = scenario.room
+        centre = f"{(room.x_min_m + room.x_max_m) / 2:.6g} {(room.y_min_m + room.y_max_m) / 2:.6g}"
+        ceiling = (
+            f'  <light name="ceiling" pos="{centre} {room.wall_height_m + 2.0:.6g}" dir="0 0 -1" '
+            'directional="true"\n         castshadow="false" diffuse="0.4 0.4 0.4"/>\n'
+        )
+        xml = build_world(scenario).xml
+        assert xml.count("<headlight") == xml.count("<light") == 1
+        assert headlight in xml
+        assert ceiling in xml
+
+
+def test_lighting_sets_the_headlight_and_the_ceiling_light() -> None:
+    lighting = LightingSpec(
+        headlight_ambient=0.2,
+        headlight_diffuse=0.3,
+        ceiling_diffuse=0.75,
+        ceiling_direction=(1.0, 0.0, -1.0),
+    )
+    scenario = load_scenario("thesis_lab").model_copy(update={"lighting": lighting})
+    root = ET.fromstring(build_world(scenario).xml)
+    headlight = root.find("visual/headlight")
+    ceiling = root.find("worldbody/light")
+    assert headlight is not None
+    assert ceiling is not None
+    assert (headlight.get("ambient"), headlight.get("diffuse")) == ("0.2 0.2 0.2", "0.3 0.3 0.3")
+    assert (ceiling.get("diffuse"), ceiling.get("dir")) == ("0.75 0.75 0.75", "1 0 -1")
 
 
 def _scenario_with_photo(folder: Path, filename: str) -> Scenario:

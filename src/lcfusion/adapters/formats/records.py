@@ -29,6 +29,25 @@ Schema (every number a JSON number, never NaN; laser frame, metres, radians, pix
                  "proposals": [[x0, y0, x1, y1], ...],  # all boxes, lowest first
                  "cluster": int,                     # label of the cluster
                  "scheme": "cumulative" | "simple"}
+
+Ground truth (``ground_truth.jsonl`` of ``lcfusion eval``, one line per camera frame, the
+stamps those of the frame's scan and image in ``detections*.jsonl``)::
+
+    truth     = {"stamp": float, "scene": str,
+                 "pose": [x, y, theta] | null,       # true robot pose, world frame
+                 "objects": [object, ...]}
+    object    = {"id": str, "label": str,            # ImageNet class, or "none" (distractor)
+                 "position": [x, y],                 # footprint centre, laser frame, metres
+                 "footprint": [[x, y], ...],         # convex polygon, laser frame, metres
+                 "range_m": float,                   # nearest range from the laser
+                 "bearing_rad": float,               # middle of the bearing span
+                 "bearing_span_rad": [min, max],
+                 "in_view": bool,
+                 "in_frame_fraction": float,         # silhouette share inside the image
+                 "visible_fraction": float,          # in-image silhouette share unoccluded
+                 "visible_pixels": int,
+                 "box_xyxy": [x0, y0, x1, y1] | null,   # visible pixels' extent
+                 "laser_beams": int}                 # beams whose first hit it is
 """
 
 from __future__ import annotations
@@ -37,10 +56,18 @@ import json
 import math
 
 from lcfusion.core.frames import FrameRecord, FrameResult
+from lcfusion.core.ground_truth import FrameTruth, ObjectTruth
 from lcfusion.core.types import Cluster, Detection
 from lcfusion.errors import FormatError
 
-__all__ = ["cluster_record", "detection_record", "frame_json", "frame_record", "record_document"]
+__all__ = [
+    "cluster_record",
+    "detection_record",
+    "frame_json",
+    "frame_record",
+    "record_document",
+    "truth_record",
+]
 
 
 def _number(value: float) -> float:
@@ -107,3 +134,34 @@ def record_document(record: FrameRecord) -> dict[str, object]:
     if record.latency_ms is not None:
         document["latency_ms"] = _number(record.latency_ms)
     return document
+
+
+def _object_record(obj: ObjectTruth) -> dict[str, object]:
+    return {
+        "id": obj.object_id,
+        "label": obj.label,
+        "position": [_number(obj.position_laser_m[0]), _number(obj.position_laser_m[1])],
+        "footprint": [[_number(x), _number(y)] for x, y in obj.footprint_laser_m],
+        "range_m": _number(obj.range_m),
+        "bearing_rad": _number(obj.bearing_rad),
+        "bearing_span_rad": [_number(obj.bearing_span_rad[0]), _number(obj.bearing_span_rad[1])],
+        "in_view": obj.in_view,
+        "in_frame_fraction": _number(obj.in_frame_fraction),
+        "visible_fraction": _number(obj.visible_fraction),
+        "visible_pixels": int(obj.visible_pixels),
+        "box_xyxy": None if obj.box_xyxy is None else [int(v) for v in obj.box_xyxy],
+        "laser_beams": int(obj.laser_beams),
+    }
+
+
+def truth_record(truth: FrameTruth) -> dict[str, object]:
+    """One frame's ground truth as a ``ground_truth.jsonl`` object (module docstring)."""
+    pose = truth.pose
+    return {
+        "stamp": _number(truth.stamp_s),
+        "scene": truth.scene,
+        "pose": None
+        if pose is None
+        else [_number(pose.x_m), _number(pose.y_m), _number(pose.theta_rad)],
+        "objects": [_object_record(obj) for obj in truth.objects],
+    }

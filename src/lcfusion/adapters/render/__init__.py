@@ -5,6 +5,9 @@
 * :mod:`.topdown` — the top-down view of a clustered scan (OpenCV raster, a few ms a picture).
 * :mod:`.plots` — navigation figures as PNG (matplotlib): the map with paths, stops and
   detected objects, x/y/θ and v/ω over time.
+* :mod:`.eval_plots` — an evaluation's figures (matplotlib): confusion matrix, box-IoU
+  histogram, distance error against range, precision/recall per class; and the gallery
+  frame (ground-truth and chosen boxes on the image, OpenCV).
 * :mod:`.video` — the MP4 writer (OpenCV ``mp4v``).
 * :mod:`.live_view` — the demo's live matplotlib window.
 * :mod:`.style` — the colours and text they share.
@@ -20,6 +23,16 @@ layer (and benchmarks and examples) import it; no other adapter does.
 
 from __future__ import annotations
 
+from lcfusion.adapters.render.eval_plots import (
+    CHOSEN_BOX_COLOUR,
+    GALLERY_BAND_PX,
+    TRUTH_BOX_COLOUR,
+    draw_gallery_frame,
+    plot_class_precision_recall,
+    plot_confusion,
+    plot_distance_error,
+    plot_iou_histogram,
+)
 from lcfusion.adapters.render.live_view import open_live_view
 from lcfusion.adapters.render.overlay import (
     CAPTION_HEIGHT_PX,
@@ -42,16 +55,24 @@ from lcfusion.adapters.render.video import VideoWriter
 
 __all__ = [
     "CAPTION_HEIGHT_PX",
+    "CHOSEN_BOX_COLOUR",
+    "GALLERY_BAND_PX",
     "PALETTE",
+    "TRUTH_BOX_COLOUR",
     "StopLike",
     "VideoWriter",
     "annotate_detections",
     "cluster_colour",
     "draw_caption",
+    "draw_gallery_frame",
     "draw_projected_scan",
     "draw_scan_overlay",
     "draw_topdown",
     "open_live_view",
+    "plot_class_precision_recall",
+    "plot_confusion",
+    "plot_distance_error",
+    "plot_iou_histogram",
     "plot_map",
     "plot_mission",
     "plot_pose",

@@ -45,17 +45,19 @@ from lcfusion.core.types import (
     CameraModel,
     Detection,
     DistortionModel,
+    FloatArray,
     LaserScan,
     Pose2D,
     Transform3D,
     Twist,
     UInt8Image,
 )
-from lcfusion.errors import CameraModelError, ImageError, RosError, ScanError
+from lcfusion.errors import CameraModelError, EvaluationError, ImageError, RosError, ScanError
 
 __all__ = [
     "SUPPORTED_ENCODINGS",
     "MessageTypes",
+    "PositionLabels",
     "RosMessage",
     "StampedTransform",
     "camera_from_msg",
@@ -67,6 +69,7 @@ __all__ = [
     "image_to_msg",
     "odometry_from_msg",
     "odometry_to_msg",
+    "positions_from_msg",
     "scan_from_msg",
     "scan_to_msg",
     "stamp_of",
@@ -374,6 +377,40 @@ def transforms_from_msg(msg: RosMessage) -> list[StampedTransform]:
 
 
 # --- core types -> messages -------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class PositionLabels:
+    """The labelled positions of one label message.
+
+    Attributes:
+        frame_id: the header's frame, normalised (no leading ``/``).
+        positions_m: (M, 2) read-only (x, y) of each pose in ``frame_id``, metres; M may be 0.
+    """
+
+    frame_id: str
+    positions_m: FloatArray
+
+
+def positions_from_msg(msg: RosMessage) -> PositionLabels:
+    """``geometry_msgs/PoseArray`` → the (x, y) of its poses (metres) and its header's frame.
+
+    Raises:
+        EvaluationError: a pose whose x or y is not finite.
+    """
+    frame = normalise_frame(str(msg.header.frame_id))
+    positions = np.array(
+        [(float(p.position.x), float(p.position.y)) for p in msg.poses], dtype=np.float64
+    ).reshape(-1, 2)
+    bad = ~np.all(np.isfinite(positions), axis=1)
+    if bad.any():
+        index = int(np.flatnonzero(bad)[0])
+        raise EvaluationError(
+            f"PoseArray in frame '{frame}' has a non-finite position at pose {index}: "
+            f"(x, y) = {tuple(positions[index].tolist())}"
+        )
+    positions.setflags(write=False)
+    return PositionLabels(frame, positions)
 
 
 def _seconds(value_s: float) -> tuple[int, int]:

@@ -24,15 +24,25 @@ from lcfusion.adapters.ros.messages import (
     transforms_from_msg,
 )
 from lcfusion.adapters.rosbag.info import TopicSelection, bag_info, select_topics
+from lcfusion.adapters.rosbag.labels import (
+    POSE_ARRAY_TYPE,
+    BagScanSample,
+    EvalTopics,
+    eval_samples,
+    select_eval_topics,
+)
 from lcfusion.adapters.rosbag.reader import BagMessage, BagReader, TopicSummary, ros1_typestore
 from lcfusion.adapters.rosbag.typestore import TypestoreTypes
 from lcfusion.adapters.rosbag.writer import BagWriter
 
 __all__ = [
+    "POSE_ARRAY_TYPE",
     "SUPPORTED_ENCODINGS",
     "BagMessage",
     "BagReader",
+    "BagScanSample",
     "BagWriter",
+    "EvalTopics",
     "StampedTransform",
     "TopicSelection",
     "TopicSummary",
@@ -40,10 +50,12 @@ __all__ = [
     "bag_info",
     "camera_from_msg",
     "compressed_image_from_msg",
+    "eval_samples",
     "image_from_msg",
     "odometry_from_msg",
     "ros1_typestore",
     "scan_from_msg",
+    "select_eval_topics",
     "select_topics",
     "stamp_of",
     "transforms_from_msg",

@@ -12,7 +12,8 @@ room is the axis-aligned rectangle ``[x_min, x_max] × [y_min, y_max]``; walls s
 outside it.
 
 Scenarios shipped with lcfusion live in ``lcfusion/data/scenarios/`` and are addressed by
-name (``"thesis_lab"``); any other argument is read as a path.
+name (``"thesis_lab"``); any other argument is read as a path. :func:`dump_scenario` writes a
+scenario back as YAML text.
 
 One concern, the scenario file format (its schema, validation and loading), so the module
 is longer than most.
@@ -37,6 +38,7 @@ __all__ = [
     "CylinderShape",
     "GoalSpec",
     "LaserSpec",
+    "LightingSpec",
     "MissionSpec",
     "ObjectSpec",
     "ObstacleSpec",
@@ -45,6 +47,7 @@ __all__ = [
     "RoomSpec",
     "Scenario",
     "TextureSpec",
+    "dump_scenario",
     "footprint_distance_m",
     "list_scenarios",
     "load_scenario",
@@ -60,6 +63,7 @@ SkimagePhoto = Literal["coffee", "chelsea", "rocket", "astronaut", "cat"]
 
 Positive = Annotated[float, Field(gt=0.0)]
 NonNegative = Annotated[float, Field(ge=0.0)]
+UnitLevel = Annotated[float, Field(ge=0.0, le=1.0)]
 RGB = tuple[
     Annotated[float, Field(ge=0.0, le=1.0)],
     Annotated[float, Field(ge=0.0, le=1.0)],
@@ -240,6 +244,36 @@ class CameraSpec(_Strict):
     antialias_samples: Literal[0, 2, 4, 8] = 0
 
 
+class LightingSpec(_Strict):
+    """The scene's two lights, as grey levels in [0, 1] (the same for red, green and blue).
+
+    MuJoCo's headlight sits at the rendering camera and lights whatever the camera looks at:
+    ``headlight_ambient`` lights every surface evenly, ``headlight_diffuse`` lights surfaces
+    facing the camera. The ceiling light is directional (parallel rays, no shadows):
+    ``ceiling_diffuse`` is its strength and ``ceiling_direction`` the direction its rays travel
+    in the world frame (X east, Y north, Z up; any length, normalised by MuJoCo), which must
+    point downwards (negative Z). The defaults are the simulator's original lighting: a
+    headlight of ambient 0.5 and diffuse 0.4, and a ceiling light of diffuse 0.4 shining
+    straight down.
+    """
+
+    headlight_ambient: UnitLevel = 0.5
+    headlight_diffuse: UnitLevel = 0.4
+    ceiling_diffuse: UnitLevel = 0.4
+    ceiling_direction: tuple[float, float, float] = (0.0, 0.0, -1.0)
+
+    @model_validator(mode="after")
+    def _shines_down(self) -> LightingSpec:
+        direction = self.ceiling_direction
+        if not (all(math.isfinite(v) for v in direction) and direction[2] < 0.0):
+            msg = (
+                "ceiling_direction must be finite and point downwards (negative Z), got "
+                f"{list(direction)}"
+            )
+            raise ValueError(msg)
+        return self
+
+
 class GoalSpec(PoseSpec):
     """The goal pose and its tolerances."""
 
@@ -277,8 +311,10 @@ class Scenario(_Strict):
     robot: RobotSpec = RobotSpec()
     laser: LaserSpec = LaserSpec()
     camera: CameraSpec = CameraSpec()
+    lighting: LightingSpec = LightingSpec()
     mission: MissionSpec
     base_dir: str = Field(default=".", exclude=True)
+    goal_given: bool = Field(default=True, exclude=True)
 
     @property
     def solids(self) -> tuple[ObstacleSpec, ...]:
@@ -359,8 +395,27 @@ def resolve_texture_path(scenario: Scenario, texture: TextureSpec) -> Path:
     return path if path.is_absolute() else (Path(scenario.base_dir) / path).resolve()
 
 
-def parse_scenario(data: object, base_dir: Path | str = ".", source: str = "<data>") -> Scenario:
+def _with_goal_at_start(data: dict[str, object]) -> dict[str, object]:
+    """``data`` with its mission's goal at the robot's start when it names none."""
+    mission = data.get("mission")
+    if mission is None:
+        mission = {}
+    if not isinstance(mission, dict) or "goal" in mission:
+        return data
+    robot = data.get("robot")
+    start = robot.get("start") if isinstance(robot, dict) else None
+    goal = start if isinstance(start, dict) else PoseSpec(x_m=0.0, y_m=0.0).model_dump()
+    return {**data, "mission": {**mission, "goal": goal}, "goal_given": False}
+
+
+def parse_scenario(
+    data: object, base_dir: Path | str = ".", source: str = "<data>", goal_optional: bool = False
+) -> Scenario:
     """Validate a scenario given as plain data (the parsed YAML mapping).
+
+    With ``goal_optional`` a scenario without ``mission`` or ``mission.goal`` is accepted (for
+    evaluation, where the robot is held at its start): its goal is the start pose and its
+    ``goal_given`` is ``False``.
 
     Raises:
         ScenarioError: naming ``source`` and every offending field.
@@ -370,6 +425,10 @@ def parse_scenario(data: object, base_dir: Path | str = ".", source: str = "<dat
             f"a scenario must be a mapping at the top level, got {type(data).__name__} in {source}"
         )
         raise ScenarioError(msg)
+    if "goal_given" in data:
+        raise ScenarioError(f"{source}: field 'goal_given': unknown key")
+    if goal_optional:
+        data = _with_goal_at_start(data)
     try:
         scenario = Scenario.model_validate({**data, "base_dir": str(base_dir)})
     except ValidationError as err:
@@ -393,8 +452,12 @@ def list_scenarios() -> list[str]:
     return sorted(_bundled())
 
 
-def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+def load_scenario(
+    name_or_path: str | Path = DEFAULT_SCENARIO, goal_optional: bool = False
+) -> Scenario:
     """Load a bundled scenario by name, or a scenario YAML file by path.
+
+    ``goal_optional`` accepts a scenario without a mission goal (see :func:`parse_scenario`).
 
     Raises:
         ScenarioError: the file is missing, is not YAML, or fails validation.
@@ -413,4 +476,21 @@ def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     except yaml.YAMLError as err:
         msg = f"scenario {path} is not valid YAML: {err}"
         raise ScenarioError(msg) from err
-    return parse_scenario(data, base_dir=path.resolve().parent, source=str(path))
+    return parse_scenario(
+        data, base_dir=path.resolve().parent, source=str(path), goal_optional=goal_optional
+    )
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The scenario as YAML text that :func:`parse_scenario` reads back into an equal scenario.
+
+    Every field is written, defaults included. ``base_dir`` is not: a relative texture file
+    resolves against the folder the text is loaded from (:func:`load_scenario` reads a file
+    back equal up to ``base_dir``, the file's folder).
+    """
+    return yaml.safe_dump(
+        scenario.model_dump(mode="json"),
+        sort_keys=False,
+        default_flow_style=None,
+        allow_unicode=True,
+    )

@@ -9,7 +9,8 @@ Time only moves when the caller lets it: ``sleep(dt)`` drives the robot with the
 for ``dt`` sim seconds, and ``read()`` advances to the next laser tick that has not been read
 yet (ticks at ``laser.rate_hz``) and returns that scan, with a freshly rendered image on the
 ticks where the camera (``camera.rate_hz``) fires and ``image=None`` otherwise. Ticks passed
-over by a long ``sleep`` are skipped, as a live sensor's messages would be.
+over by a long ``sleep`` are skipped, as a live sensor's messages would be. ``place(pose)``
+teleports the robot without moving time, to hold it at chosen static poses.
 
 The robot is kinematic: its pose follows the commanded (v, ω) exactly, integrated about the
 instantaneous centre of curvature (:func:`lcfusion.core.navigation.kinematics.integrate_pose`)
@@ -17,7 +18,8 @@ and written into the robot's free joint; MuJoCo's collision detection then repor
 with walls, obstacles and objects, and a step into contact is undone (the robot stops at the
 obstacle, as a bumper would stop it). Odometry (``SensorFrame.pose``) equals the ground truth
 (no slip is simulated). Each frame also carries ``ground_truth`` (the true pose), ``collisions``
-(events so far) and, with an image, the ``camera`` model and laser→camera ``extrinsic``.
+(events so far) and, with an image, the ``camera`` model and laser→camera ``extrinsic``; the
+geom each beam of the last scan hit first is kept as ``last_scan_geom_ids``.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from lcfusion.adapters.sim.scenario import Scenario
 from lcfusion.adapters.sim.world import (
@@ -170,7 +173,9 @@ class MujocoSimulator:
         self._blocked = False
         self._collisions = 0
         self._contact_geoms: set[str] = set()
-        self._apply_pose()
+        self._last_scan_geom_ids: npt.NDArray[np.int32] = np.empty(0, dtype=np.int32)
+        self._last_scan_geom_ids.setflags(write=False)
+        self._contact_geoms.update(self._apply_pose())
 
     @property
     def camera_model(self) -> CameraModel:
@@ -213,6 +218,15 @@ class MujocoSimulator:
         return self._data
 
     @property
+    def last_scan_geom_ids(self) -> npt.NDArray[np.int32]:
+        """MuJoCo geom id each beam of the last ``scan()`` hit first, −1 for no hit (read-only).
+
+        One entry per beam, in beam order; empty before the first scan. A geom's name is
+        ``mj_id2name(mj_model, mjOBJ_GEOM, id)`` (``obstacle_{i}``, ``object_{i}``, walls).
+        """
+        return self._last_scan_geom_ids
+
+    @property
     def laser_period_s(self) -> float:
         """Time between laser ticks, seconds."""
         return self._laser_dt
@@ -234,6 +248,34 @@ class MujocoSimulator:
             msg = f"velocity command must be finite, got {command}"
             raise SimulationError(msg)
         self._command = command
+
+    def place(self, pose: Pose2D) -> None:
+        """Teleport the robot to ``pose`` (world frame, metres, radians) without moving time.
+
+        Not a motion: no collision is counted, the robot is no longer ``blocked``, and the
+        command sent before keeps driving it from ``pose`` on the next ``sleep`` or ``read``
+        (send a zero :class:`~lcfusion.core.types.Twist` to hold it there).
+
+        Raises:
+            SimulationError: the pose is not finite, or the robot there would touch a solid or
+                a wall (MuJoCo's collision detection reports a contact); the robot then stays
+                where it was.
+        """
+        if not all(math.isfinite(v) for v in (pose.x_m, pose.y_m, pose.theta_rad)):
+            msg = f"cannot place the robot at a non-finite pose {pose}"
+            raise SimulationError(msg)
+        previous = self._pose
+        self._pose = pose
+        touched = self._apply_pose()
+        if touched:
+            self._pose = previous
+            self._apply_pose()
+            msg = (
+                f"cannot place the robot at (x={pose.x_m} m, y={pose.y_m} m, "
+                f"theta={pose.theta_rad} rad): it would touch {', '.join(sorted(touched))}"
+            )
+            raise SimulationError(msg)
+        self._blocked = False
 
     def read(self) -> SensorFrame | None:
         """The next laser tick's frame (with an image when the camera fires), or ``None``.
@@ -294,6 +336,8 @@ class MujocoSimulator:
             angles.size,
             laser.range_max_m,
         )
+        geom_ids.setflags(write=False)
+        self._last_scan_geom_ids = geom_ids
         ranges: FloatArray = np.where(
             (distances >= 0.0) & (distances <= laser.range_max_m), distances, np.inf
         )
@@ -333,7 +377,9 @@ class MujocoSimulator:
             previous = self._pose
             self._pose = integrate_pose(self._pose, self._command, dt)
             self._time_s += dt
-            if self._apply_pose():
+            touched = self._apply_pose()
+            if touched:
+                self._contact_geoms.update(touched)
                 if not self._blocked:
                     self._collisions += 1
                 self._blocked = True
@@ -343,8 +389,8 @@ class MujocoSimulator:
                 self._blocked = False
         self._time_s = max(self._time_s, target_s)
 
-    def _apply_pose(self) -> bool:
-        """Write the pose into MuJoCo and run collision detection; True when touching."""
+    def _apply_pose(self) -> set[str]:
+        """Write the pose into MuJoCo and run collision detection; names of the geoms touched."""
         mj = self._mj
         half = self._pose.theta_rad / 2.0
         self._data.qpos[:7] = [
@@ -358,14 +404,13 @@ class MujocoSimulator:
         ]
         self._data.qvel[:] = 0.0
         mj.mj_forward(self._model, self._data)
-        touching = False
+        touched: set[str] = set()
         for contact in self._data.contact[: self._data.ncon]:
             pair = (int(contact.geom1), int(contact.geom2))
             if self._collider in pair and contact.dist < 0.0:
                 other = pair[1] if pair[0] == self._collider else pair[0]
-                self._contact_geoms.add(self._geom_names[other])
-                touching = True
-        return touching
+                touched.add(self._geom_names[other])
+        return touched
 
     def __enter__(self) -> MujocoSimulator:
         return self

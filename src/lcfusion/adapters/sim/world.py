@@ -221,7 +221,8 @@ def build_world(scenario: Scenario) -> MjcfWorld:
     """The MJCF world of ``scenario``: floor, walls, obstacles, objects, robot, laser, camera.
 
     Shadows are off (they cost most of the software-rendering time and the laser does not
-    see them); a headlight plus one ceiling light give even illumination.
+    see them); a headlight plus one directional ceiling light, set by ``scenario.lighting``,
+    give even illumination.
     """
     room = scenario.room
     assets: dict[str, bytes] = {}
@@ -245,21 +246,26 @@ def build_world(scenario: Scenario) -> MjcfWorld:
     off_w = max(scenario.camera.width_px, 640)
     off_h = max(scenario.camera.height_px, 480)
     light_z = room.wall_height_m + 2.0
+    light = scenario.lighting
+    headlight_ambient = _vec((light.headlight_ambient,) * 3)
+    headlight_diffuse = _vec((light.headlight_diffuse,) * 3)
+    ceiling_diffuse = _vec((light.ceiling_diffuse,) * 3)
+    ceiling_dir = _vec(light.ceiling_direction)
     xml = f"""<mujoco model={quoteattr(scenario.name)}>
 <compiler angle="degree"/>
 <option gravity="0 0 0"/>
 <visual>
   <quality shadowsize="0" offsamples="{scenario.camera.antialias_samples}"/>
   <global offwidth="{off_w}" offheight="{off_h}"/>
-  <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+  <headlight ambient="{headlight_ambient}" diffuse="{headlight_diffuse}" specular="0 0 0"/>
   <map znear="0.01"/>
 </visual>
 <asset>
   {"".join(materials)}
 </asset>
 <worldbody>
-  <light name="ceiling" pos="{_vec((cx, cy, light_z))}" dir="0 0 -1" directional="true"
-         castshadow="false" diffuse="0.4 0.4 0.4"/>
+  <light name="ceiling" pos="{_vec((cx, cy, light_z))}" dir="{ceiling_dir}" directional="true"
+         castshadow="false" diffuse="{ceiling_diffuse}"/>
   <geom name="floor" type="plane" size="{_vec((*floor_half, 0.1))}" pos="{_vec((cx, cy, 0))}"
         material="floor" contype="2" conaffinity="2"/>
   {"".join(_walls(scenario))}

@@ -31,6 +31,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "lcfusion.app.cli.ros",
     "lcfusion.app.cli.navigate",
     "lcfusion.app.cli.demo",
+    "lcfusion.app.cli.evaluate",
 )
 
 Handler = Callable[[argparse.Namespace], int]

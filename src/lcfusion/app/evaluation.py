@@ -1,0 +1,359 @@
+"""The evaluation runner: detector presets scored against ground truth on the same frames.
+
+Each scene is a stream of :class:`~lcfusion.core.ground_truth.TruthFrame` (a sensor frame and
+what is really in it); every preset's detector sees every frame, one after the other, so the
+presets are compared on identical images and scans, and a
+:class:`~lcfusion.core.detection_metrics.DetectionScorer` per preset sums the figures.
+Scenes come one at a time and frames are not kept: memory is bounded by one scene's parts,
+the true positives' errors and a small gallery of the worst frames.
+
+Presets (:data:`PRESETS`):
+
+* ``thesis`` — the reference method done plainly: scikit-learn DBSCAN on the thesis
+  features (Y_cam, r), the closest cluster in view, three boxes of fixed pixel heights centred
+  on the scan line, cumulative voting over the top-5 of each box. The thesis fixes its three
+  heights in pixels; the preset uses 120, 240 and 360 px (a quarter, a half and three
+  quarters of a 480-row image).
+* ``lcfusion`` — :class:`~lcfusion.app.config.DetectorConfig` as shipped.
+
+Any detector settings file joins them under its file stem (``--config``). Presets that name
+the same model share one classifier.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+from lcfusion.app.bag_run import DetectorFactory
+from lcfusion.app.config import DetectorConfig
+from lcfusion.app.pipeline import PipelineConfig
+from lcfusion.core.clustering import ClusteringConfig, SelectionMode
+from lcfusion.core.detection_metrics import (
+    DetectionMetrics,
+    DetectionScorer,
+    FrameScore,
+    MatchConfig,
+    MatchedDetection,
+)
+from lcfusion.core.frames import FrameRecord
+from lcfusion.core.ground_truth import FrameTruth, TruthFrame
+from lcfusion.core.ports import FrameDetector
+from lcfusion.core.proposals import ProposalConfig
+from lcfusion.core.types import UInt8Image
+from lcfusion.core.voting import VotingScheme
+from lcfusion.errors import EvaluationError
+
+__all__ = [
+    "PRESETS",
+    "EvalResult",
+    "EvalSimOptions",
+    "GalleryItem",
+    "Preset",
+    "SceneFrames",
+    "SceneRecorder",
+    "run_evaluation",
+]
+
+#: The named presets: ``thesis`` (the reference method) and ``lcfusion`` (the defaults).
+PRESETS: Mapping[str, DetectorConfig] = {
+    "thesis": DetectorConfig(
+        pipeline=PipelineConfig(
+            clustering=ClusteringConfig(features="thesis", backend="sklearn", engine="numpy"),
+            proposals=ProposalConfig(
+                heights=(120.0, 240.0, 360.0), height_unit="px", anchor="scan_line"
+            ),
+            selection=SelectionMode.CLOSEST,
+            voting=VotingScheme.CUMULATIVE,
+            top_k=5,
+        )
+    ),
+    "lcfusion": DetectorConfig(),
+}
+
+
+@dataclass(frozen=True)
+class EvalSimOptions:
+    """What ``lcfusion eval sim`` evaluates and where it writes.
+
+    Attributes:
+        scenes: generated scenes; ``None``: 20, or 0 when scenario files are given.
+        seed: the scene generator's seed (scene i depends only on it and i).
+        scenarios: scenario YAML files or bundled names, evaluated after the generated ones.
+        presets: named presets (:data:`PRESETS`), in table order.
+        configs: detector settings files, each one more preset named by its file stem.
+        model: the classifier of every preset whose settings name none (``None``: the
+            default EfficientNet-Lite0).
+        objects: the photo catalogue folder (``None``: the default one, if present).
+        out_dir: the report folder, or ``None`` to write nothing.
+        gallery_size: worst frames kept per preset.
+    """
+
+    scenes: int | None = None
+    seed: int = 0
+    scenarios: tuple[str, ...] = ()
+    presets: tuple[str, ...] = ("thesis", "lcfusion")
+    configs: tuple[Path, ...] = ()
+    model: str | None = None
+    objects: Path | None = None
+    out_dir: Path | None = None
+    gallery_size: int = 8
+
+    @property
+    def n_generated(self) -> int:
+        """How many scenes are generated."""
+        if self.scenes is not None:
+            return self.scenes
+        return 0 if self.scenarios else 20
+
+    def command(self) -> str:
+        """The ``lcfusion eval sim`` command line that runs these options."""
+        parts = ["lcfusion", "eval", "sim", "--scenes", str(self.n_generated)]
+        parts += ["--seed", str(self.seed)]
+        for scenario in self.scenarios:
+            parts += ["--scenario", scenario]
+        for preset in self.presets:
+            parts += ["--preset", preset]
+        for config in self.configs:
+            parts += ["--config", str(config)]
+        if self.model is not None:
+            parts += ["--model", self.model]
+        if self.objects is not None:
+            parts += ["--objects", str(self.objects)]
+        return " ".join(parts)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named detector under evaluation.
+
+    Attributes:
+        name: how tables and files name it.
+        config: its settings (written into ``metrics.json``).
+        detector_for: builds a fresh detector for a camera and extrinsic (one per scene, so no
+            state crosses scenes).
+    """
+
+    name: str
+    config: DetectorConfig
+    detector_for: DetectorFactory
+
+
+@dataclass(frozen=True)
+class SceneFrames:
+    """One scene to evaluate: its name, how it was made, and its frames (consumed once)."""
+
+    name: str
+    kind: str
+    frames: Iterable[TruthFrame]
+
+
+class SceneRecorder(Protocol):
+    """Where one scene's ground truth and each preset's records are written."""
+
+    def truth(self, truth: FrameTruth) -> None:
+        """Write one frame's ground truth."""
+
+    def detections(self, preset: str, record: FrameRecord) -> None:
+        """Write one frame's record of ``preset``."""
+
+    def close(self) -> None:
+        """Flush and close the scene's files."""
+
+
+@dataclass(frozen=True, eq=False)
+class GalleryItem:
+    """One bad frame of a preset, kept for the gallery.
+
+    Attributes:
+        preset: the preset.
+        scene / stamp_s / object_id: which object in which frame.
+        badness: (1 − IoU) + 1 for a wrong label; 2 for a missed object.
+        image: the camera image (RGB, uint8, H×W×3; a copy).
+        truth_box / chosen_box: the ground-truth box and the detector's (``None`` if missed).
+        caption: what went wrong, one line.
+    """
+
+    preset: str
+    scene: str
+    stamp_s: float
+    object_id: str
+    badness: float
+    image: UInt8Image
+    truth_box: tuple[int, int, int, int] | None
+    chosen_box: tuple[int, int, int, int] | None
+    caption: str
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """What an evaluation found.
+
+    Attributes:
+        metrics: the figures per preset, in preset order.
+        matched: every true positive per preset (for plots).
+        gallery: the worst frames per preset, worst first.
+        scenes: (name, kind, frames) of every scene evaluated.
+        wall_s: wall-clock seconds of the whole run.
+    """
+
+    metrics: dict[str, DetectionMetrics]
+    matched: dict[str, tuple[MatchedDetection, ...]]
+    gallery: dict[str, tuple[GalleryItem, ...]]
+    scenes: tuple[tuple[str, str, int], ...]
+    wall_s: float
+    presets: tuple[Preset, ...] = field(default=())
+
+    def headline(self) -> dict[str, dict[str, float | int | None]]:
+        """``{preset: {figure: value}}``: the ``--json`` line's ``presets`` entry."""
+        return {name: m.headline() for name, m in self.metrics.items()}
+
+
+def _worst_item(preset: str, score: FrameScore) -> tuple[float, int, str, str]:
+    """(badness, visible pixels, object id, caption) of a frame's worst object.
+
+    Badness 0 when every object was found, rightly named, with a perfect box; a missed
+    object is worst (2), the bigger it shows the worse.
+    """
+    worst = (0.0, 0, "", "")
+    for missed in score.missed:
+        caption = f"{preset}: missed {missed.label!r} at {missed.range_m:.2f} m"
+        worst = max(worst, (2.0, missed.visible_pixels, missed.object_id, caption))
+    for match in score.matched:
+        iou = match.iou if match.iou is not None else 0.0
+        badness = (1.0 - iou) + (0.0 if match.correct else 1.0)
+        caption = (
+            f"{preset}: {match.label!r} for {match.true_label!r}, IoU {iou:.2f}, "
+            f"range {match.true_range_m:.2f} m"
+        )
+        worst = max(worst, (badness, 0, match.object_id, caption))
+    return worst
+
+
+class _Gallery:
+    """The ``size`` worst frames of one preset, one per object (images copied only if kept).
+
+    Ranked by badness, then by the object's visible pixels; earlier frames win ties. An
+    object already shown is replaced only by a worse frame of the same object.
+    """
+
+    def __init__(self, preset: str, size: int) -> None:
+        self._preset = preset
+        self._size = size
+        self._kept: dict[tuple[str, str], tuple[tuple[float, int, int], GalleryItem]] = {}
+        self._counter = itertools.count()
+
+    def offer(self, truth: FrameTruth, score: FrameScore, image: UInt8Image | None) -> None:
+        if self._size == 0 or image is None:
+            return
+        badness, pixels, object_id, caption = _worst_item(self._preset, score)
+        if badness <= 0.0:
+            return
+        rank = (badness, pixels, -next(self._counter))
+        key = (truth.scene, object_id)
+        previous = self._kept.get(key)
+        if previous is not None and rank <= previous[0]:
+            return
+        if previous is None and len(self._kept) == self._size:
+            weakest = min(self._kept, key=lambda k: self._kept[k][0])
+            if rank <= self._kept[weakest][0]:
+                return
+            del self._kept[weakest]
+        truth_box = next((o.box_xyxy for o in truth.objects if o.object_id == object_id), None)
+        chosen = next((m.chosen_box for m in score.matched if m.object_id == object_id), None)
+        item = GalleryItem(
+            self._preset,
+            truth.scene,
+            truth.stamp_s,
+            object_id,
+            badness,
+            image.copy(),
+            truth_box,
+            chosen,
+            caption,
+        )
+        self._kept[key] = (rank, item)
+
+    def items(self) -> tuple[GalleryItem, ...]:
+        ranked = sorted(self._kept.values(), key=lambda entry: entry[0], reverse=True)
+        return tuple(item for _, item in ranked)
+
+
+def run_evaluation(
+    scenes: Iterable[SceneFrames],
+    presets: Sequence[Preset],
+    match: MatchConfig | None = None,
+    recorder_for: Callable[[str], SceneRecorder] | None = None,
+    gallery_size: int = 8,
+    progress: Callable[[str, int], None] | None = None,
+) -> EvalResult:
+    """Score every preset on every frame of every scene.
+
+    Args:
+        scenes: the scenes, each a one-pass stream of frames with ground truth.
+        presets: the detectors to compare (at least one; names unique).
+        match: matching settings (default :class:`MatchConfig`).
+        recorder_for: opens the files of a scene by name (ground truth, records), or ``None``.
+        gallery_size: worst frames kept per preset.
+        progress: called with (scene name, frames so far) after each frame.
+
+    Raises:
+        EvaluationError: no preset, repeated preset names, or a frame without image,
+            camera or extrinsic.
+    """
+    if not presets:
+        raise EvaluationError("an evaluation needs at least one preset")
+    names = [p.name for p in presets]
+    if len(set(names)) != len(names):
+        raise EvaluationError(f"preset names must be unique, got {names}")
+    start = time.perf_counter()
+    scorers = {p.name: DetectionScorer(match) for p in presets}
+    galleries = {p.name: _Gallery(p.name, gallery_size) for p in presets}
+    done: list[tuple[str, str, int]] = []
+    for scene in scenes:
+        recorder = recorder_for(scene.name) if recorder_for is not None else None
+        detectors: dict[str, FrameDetector] = {}
+        count = 0
+        try:
+            for index, item in enumerate(scene.frames):
+                frame = item.frame
+                if frame.image is None or frame.camera is None or frame.extrinsic is None:
+                    msg = (
+                        f"scene {scene.name!r}, frame {index} at {frame.stamp_s} s: an "
+                        "evaluation frame needs an image, a camera model and an extrinsic"
+                    )
+                    raise EvaluationError(msg)
+                if recorder is not None:
+                    recorder.truth(item.truth)
+                for preset in presets:
+                    detector = detectors.get(preset.name)
+                    if detector is None:
+                        detector = preset.detector_for(frame.camera, frame.extrinsic)
+                        detectors[preset.name] = detector
+                    result = detector(frame)
+                    score = scorers[preset.name].add(item.truth, result, item.period_s)
+                    galleries[preset.name].offer(item.truth, score, frame.image)
+                    if recorder is not None:
+                        record = FrameRecord(
+                            result, index=index, image_stamp_s=frame.image_stamp_s, pose=frame.pose
+                        )
+                        recorder.detections(preset.name, record)
+                count = index + 1
+                if progress is not None:
+                    progress(scene.name, count)
+        finally:
+            if recorder is not None:
+                recorder.close()
+        done.append((scene.name, scene.kind, count))
+    return EvalResult(
+        metrics={name: scorer.summary() for name, scorer in scorers.items()},
+        matched={name: scorer.matched for name, scorer in scorers.items()},
+        gallery={name: gallery.items() for name, gallery in galleries.items()},
+        scenes=tuple(done),
+        wall_s=time.perf_counter() - start,
+        presets=tuple(presets),
+    )
