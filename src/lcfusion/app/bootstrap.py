@@ -670,7 +670,6 @@ def _eval_scenes(
     """The scenes to evaluate (name, kind, scenario, robot poses) and the catalogue used."""
     from lcfusion.adapters.sim import scene_generator
     from lcfusion.adapters.sim.scenario import load_scenario
-    from lcfusion.adapters.sim.truth_frames import drive_poses
 
     folder = (
         options.objects
@@ -692,8 +691,7 @@ def _eval_scenes(
         if scene.mode == "static":
             poses = tuple(p for p in scene.poses for _ in range(config.frames_per_pose))
         else:
-            segments = [(s.linear_mps, s.angular_radps, s.duration_s) for s in scene.drive]
-            poses = drive_poses(scene.poses[0], segments, period)
+            poses = scene_generator.drive_path(scene.poses[0], scene.drive, period)
         plans.append((scenario.name, scene.mode, scenario, poses))
     taken = {name for name, *_ in plans}
     for name in options.scenarios:

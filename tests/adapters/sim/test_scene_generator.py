@@ -377,6 +377,17 @@ def test_drive_path_samples_every_step_and_ends_where_the_segments_do() -> None:
         drive_path(start, drive, 0.0)
 
 
+def test_drive_path_samples_uniform_times_across_segment_ends_and_holds_the_end() -> None:
+    # 0.25 s straight at 1 m/s, then a quarter turn on the spot in 0.25 s, sampled at 0.2 s.
+    drive = (DriveSegment(1.0, 0.0, 0.25), DriveSegment(0.0, 2 * math.pi, 0.25))
+    path = drive_path(Pose2D(0.0, 0.0, 0.0), drive, 0.2)
+    assert len(path) == 4  # t = 0, 0.2, 0.4 and 0.6 (the end, 0.5 s, held)
+    assert (path[1].x_m, path[1].theta_rad) == pytest.approx((0.2, 0.0))
+    assert (path[2].x_m, path[2].theta_rad) == pytest.approx((0.25, 2 * math.pi * 0.15))
+    assert (path[3].x_m, path[3].theta_rad) == pytest.approx((0.25, math.pi / 2))
+    assert drive_path(Pose2D(1.0, 2.0, 0.0), (), 0.1) == (Pose2D(1.0, 2.0, 0.0),)
+
+
 # --- configuration and errors ------------------------------------------------------------
 
 

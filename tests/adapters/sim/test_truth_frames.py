@@ -1,4 +1,4 @@
-"""Frames with ground truth at given robot poses, and poses along driven segments."""
+"""Frames with ground truth at given robot poses."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from collections.abc import Callable
 import pytest
 
 from lcfusion.adapters.sim.scenario import Scenario, parse_scenario
-from lcfusion.adapters.sim.truth_frames import drive_poses, truth_frames
+from lcfusion.adapters.sim.truth_frames import truth_frames
 from lcfusion.core.types import Pose2D
 from lcfusion.errors import ScenarioError, SimulationError
 
@@ -17,29 +17,6 @@ BOX = {
     "position_m": [2.5, 0.0],
     "geometry": {"shape": "box", "size_m": [0.5, 0.5, 0.6]},
 }
-
-
-def test_poses_along_a_straight_segment_are_one_period_apart() -> None:
-    poses = drive_poses(Pose2D(0.0, 0.0, 0.0), [(0.5, 0.0, 1.0)], 0.1)
-    assert len(poses) == 11
-    assert [p.x_m for p in poses] == pytest.approx([0.05 * k for k in range(11)])
-    assert all(p.y_m == 0.0 for p in poses)
-
-
-def test_a_pose_between_segment_ends_integrates_across_them() -> None:
-    # 0.25 s straight at 1 m/s, then a quarter turn on the spot in 0.25 s.
-    poses = drive_poses(Pose2D(0.0, 0.0, 0.0), [(1.0, 0.0, 0.25), (0.0, 2 * math.pi, 0.25)], 0.2)
-    assert len(poses) == 3
-    assert (poses[1].x_m, poses[1].theta_rad) == pytest.approx((0.2, 0.0))
-    assert poses[2].x_m == pytest.approx(0.25)
-    assert poses[2].theta_rad == pytest.approx(2 * math.pi * 0.15)
-
-
-def test_a_negative_duration_or_period_is_rejected() -> None:
-    with pytest.raises(SimulationError, match="durations"):
-        drive_poses(Pose2D(0.0, 0.0, 0.0), [(0.1, 0.0, -1.0)], 0.1)
-    with pytest.raises(SimulationError, match="period_s"):
-        drive_poses(Pose2D(0.0, 0.0, 0.0), [], 0.0)
 
 
 @pytest.mark.sim

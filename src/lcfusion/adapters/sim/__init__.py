@@ -32,7 +32,7 @@ from lcfusion.adapters.sim.scene_generator import (
     load_photo_catalogue,
 )
 from lcfusion.adapters.sim.simulator import MujocoSimulator, camera_model_for
-from lcfusion.adapters.sim.truth_frames import drive_poses, truth_frames
+from lcfusion.adapters.sim.truth_frames import truth_frames
 from lcfusion.adapters.sim.world import build_world, laser_to_camera_extrinsic
 
 __all__ = [
@@ -44,7 +44,6 @@ __all__ = [
     "SceneConfig",
     "build_world",
     "camera_model_for",
-    "drive_poses",
     "generate_scene",
     "generate_scenes",
     "laser_to_camera_extrinsic",

@@ -30,6 +30,7 @@ world origin.
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -361,24 +362,34 @@ def horizontal_fov_rad(camera: CameraSpec) -> float:
 
 
 def drive_path(start: Pose2D, drive: Sequence[DriveSegment], step_s: float) -> tuple[Pose2D, ...]:
-    """The robot's poses along ``drive`` from ``start`` (world frame, metres, radians).
+    """The robot's poses at t = 0, T, 2T, … along ``drive`` from ``start`` (world frame).
 
-    Samples every ``step_s`` seconds within each segment and at each segment's end, with the
-    exact constant-velocity update (:func:`~lcfusion.core.navigation.kinematics.integrate_pose`),
-    so every sample lies on the path the simulator drives; ``start`` comes first.
+    T is ``step_s``; the pose at t is where the exact constant-velocity updates
+    (:func:`~lcfusion.core.navigation.kinematics.integrate_pose`, across segment ends) put the
+    robot after min(t, total duration) — the robot stands at the end once the drive is over —
+    for every t up to the first tick at or after the end, so the end pose comes last. The same
+    samples serve the clearance check (every point of the path lies within T of one) and the
+    evaluation's frames, one per camera period.
 
     Raises:
-        ScenarioError: ``step_s`` is not positive.
+        ScenarioError: ``step_s`` is not positive and finite.
     """
-    if not step_s > 0.0:
+    if not (step_s > 0.0 and math.isfinite(step_s)):
         msg = f"step_s must be positive, got {step_s}"
         raise ScenarioError(msg)
+    ends = list(itertools.accumulate(segment.duration_s for segment in drive))
+    total = ends[-1] if ends else 0.0
     poses = [start]
-    for segment in drive:
-        steps = max(1, math.ceil(segment.duration_s / step_s - 1e-9))
-        dt = segment.duration_s / steps
-        for _ in range(steps):
-            poses.append(integrate_pose(poses[-1], segment.twist, dt))
+    pose, t, index = start, 0.0, 0
+    for k in range(1, math.ceil(total / step_s - 1e-9) + 1):
+        target = min(k * step_s, total)
+        while t < target - 1e-12 and index < len(drive):
+            step = min(target, ends[index]) - t
+            pose = integrate_pose(pose, drive[index].twist, step)
+            t += step
+            if t >= ends[index] - 1e-12:
+                index += 1
+        poses.append(pose)
     return tuple(poses)
 
 

@@ -1,16 +1,14 @@
 """Camera frames of a scenario with their ground truth, the robot placed at given poses.
 
-:func:`drive_poses` integrates constant-velocity segments into the robot's poses at the
-camera's period (exact ICC kinematics); :func:`truth_frames` places the simulated robot at
-each pose in turn, takes one laser scan and one image there, and yields them with the ground
-truth of that instant. Sim time advances by one camera period per frame, so stamps are
-0, T, 2T, … (T = 1 / ``camera.rate_hz``).
+:func:`truth_frames` places the simulated robot at each pose in turn (static poses, or a
+drive sampled once per camera period by
+:func:`~lcfusion.adapters.sim.scene_generator.drive_path`), takes one laser scan and one
+image there, and yields them with the ground truth of that instant. Sim time advances by one
+camera period per frame, so stamps are 0, T, 2T, … (T = 1 / ``camera.rate_hz``).
 """
 
 from __future__ import annotations
 
-import itertools
-import math
 from collections.abc import Iterator, Sequence
 
 from lcfusion.adapters.sim.ground_truth import GroundTruthRenderer
@@ -18,43 +16,9 @@ from lcfusion.adapters.sim.scenario import Scenario
 from lcfusion.adapters.sim.simulator import MujocoSimulator
 from lcfusion.core.frames import SensorFrame
 from lcfusion.core.ground_truth import TruthFrame
-from lcfusion.core.navigation.kinematics import integrate_pose
 from lcfusion.core.types import Pose2D, Twist
-from lcfusion.errors import SimulationError
 
-__all__ = ["drive_poses", "truth_frames"]
-
-
-def drive_poses(
-    start: Pose2D, segments: Sequence[tuple[float, float, float]], period_s: float
-) -> tuple[Pose2D, ...]:
-    """The poses at t = 0, T, 2T, … along constant (v m/s, ω rad/s, duration s) segments.
-
-    The first pose is ``start`` (t = 0), the last the one at the last whole period within the
-    segments' total duration; a pose between segment ends integrates across them.
-
-    Raises:
-        SimulationError: a non-positive period or a negative duration.
-    """
-    if not (period_s > 0.0 and math.isfinite(period_s)):
-        raise SimulationError(f"period_s must be positive, got {period_s}")
-    if any(duration < 0.0 for _, _, duration in segments):
-        raise SimulationError(f"drive segment durations must be >= 0, got {list(segments)}")
-    ends = list(itertools.accumulate(duration for _, _, duration in segments))
-    total = ends[-1] if ends else 0.0
-    poses = [start]
-    pose, t, index = start, 0.0, 0
-    for k in range(1, math.floor(total / period_s + 1e-9) + 1):
-        target = k * period_s
-        while t < target - 1e-12 and index < len(segments):
-            linear, angular, _ = segments[index]
-            step = min(target, ends[index]) - t
-            pose = integrate_pose(pose, Twist(linear, angular), step)
-            t += step
-            if t >= ends[index] - 1e-12:
-                index += 1
-        poses.append(pose)
-    return tuple(poses)
+__all__ = ["truth_frames"]
 
 
 def truth_frames(
