@@ -119,6 +119,37 @@ def test_watchdog_holds_the_robot_when_the_scan_goes_stale() -> None:
     assert result.collisions == 0
 
 
+class BlockingWorld(FakeWorld):
+    """A live source's behaviour: after ``stale_after_s`` no scan comes; each read waits its
+    frame timeout (``wait_s``) and then hands back the last frame. Commands are logged with
+    the world's time when they are sent."""
+
+    def __init__(self, stale_after_s: float, wait_s: float) -> None:
+        super().__init__(stale_after_s=stale_after_s)
+        self.wait_s = wait_s
+        self.sent_at: list[tuple[float, Twist]] = []
+
+    def read(self) -> SensorFrame | None:
+        if self.t > self.stale_after_s:
+            self.sleep(self.wait_s)
+        return super().read()
+
+    def send(self, command: Twist) -> None:
+        super().send(command)
+        self.sent_at.append((self.t, command))
+
+
+def test_no_command_moves_the_robot_on_a_scan_older_than_the_watchdog_timeout() -> None:
+    # Scans stop at 1 s; each read then blocks 0.45 s and returns the last frame. A moving
+    # command sent later than 1 s + the 0.5 s timeout would act on a scan too old to trust.
+    world = BlockingWorld(stale_after_s=1.0, wait_s=0.45)
+    run_mission(world, world, world, MissionConfig(goal=(10.0, 0.0, 0.0), timeout_s=4))
+    assert any(c.linear_mps > 0.0 for t, c in world.sent_at if t < 1.0)
+    late = [c for t, c in world.sent_at if t > 1.5 + 1e-9]
+    assert late
+    assert all(c == Twist() for c in late)
+
+
 def test_collisions_reported_by_the_source_reach_the_result() -> None:
     world = FakeWorld(collisions=3)
     result = run_mission(world, world, world, MissionConfig(goal=(0.5, 0.0, 0.0)))

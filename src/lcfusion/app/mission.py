@@ -261,8 +261,10 @@ def run_mission(
     result = MissionResult(goal_reached=False, final_pose=None)
     dwell: _Dwell | None = None
     while True:
-        now = clock.now()
         frame = source.read()
+        # After the read: a live source may block for its frame timeout and then hand back the
+        # last (stale) frame, whose age the watchdog must see in full.
+        now = clock.now()
         if frame is None:
             result.end_reason = "source_ended"
             break
