@@ -1,6 +1,7 @@
 """Run the detector on the real ACFR camera + 2D-lidar captures in ../shared/data.
 
-Run: ``python examples/detect_acfr.py [--out out/examples/acfr] [--all] [--extrinsic FILE]``.
+Run: ``python examples/detect_acfr.py [--out out/examples/acfr] [--all] [--refined]
+[--extrinsic FILE]``.
 
 The five captures of ``laser_camera/acfr_rpg_camera_2d_lidar`` (640×480 PNG + 360° PCD scan,
 a checkerboard on a board standing on the floor, a chair, lockers and a person) are read
@@ -77,6 +78,9 @@ def main() -> None:
     parser.add_argument("--all", action="store_true", help="every cluster in view")
     parser.add_argument("--extrinsic", type=Path, help="a calibrated extrinsic YAML")
     parser.add_argument("--model", default="efficientnet_lite0")
+    parser.add_argument(
+        "--refined", action="store_true", help="report refined boxes (proposals.mode: refined)"
+    )
     args = parser.parse_args()
     if not DATA.is_dir():
         raise SystemExit(f"ACFR data not found at {DATA}")
@@ -87,7 +91,10 @@ def main() -> None:
             "model": {"name": args.model},
             "pipeline": {
                 "selection": "all" if args.all else "closest",
-                "proposals": {"laser_height_m": GUESSED_LASER_HEIGHT_M},
+                "proposals": {
+                    "laser_height_m": GUESSED_LASER_HEIGHT_M,
+                    "mode": "refined" if args.refined else "thesis",
+                },
             },
         }
     )

@@ -12,6 +12,7 @@ from tests.fakes import BLUE, RED, FakeClassifier, by_colour
 from lcfusion.adapters.formats.records import frame_json
 from lcfusion.adapters.sim.synthetic_scene import Poster, SyntheticScene, make_scene
 from lcfusion.app.pipeline import TIMING_STAGES, DetectionPipeline, PipelineConfig
+from lcfusion.core.detection_metrics import box_iou
 from lcfusion.core.frames import SensorFrame
 from lcfusion.core.types import Prediction
 from lcfusion.errors import ConfigError, ImageError
@@ -209,3 +210,39 @@ def test_json_record_follows_the_detect_contract(two_posters: SyntheticScene) ->
     assert {"centroid", "nearest_m", "n_points"} <= set(cluster)
     assert cluster["centroid"] == pytest.approx(result.clusters[0].centroid_laser_m[:2].tolist())
     assert cluster["n_points"] == result.clusters[0].n_points
+
+
+def test_refined_mode_reports_a_box_fitting_the_poster_labelled_by_the_default_boxes(
+    two_posters: SyntheticScene,
+) -> None:
+    fake = FakeClassifier(by_colour)
+    config = {"selection": "all", "proposals": {"mode": "refined"}}
+    result = pipeline(two_posters, fake, **config).detect(two_posters.scan, two_posters.image)
+    default = pipeline(two_posters, FakeClassifier(by_colour), selection="all").detect(
+        two_posters.scan, two_posters.image
+    )
+    assert fake.n_crops == 6  # the three default boxes of each poster, as without refinement
+    for refined, plain, truth in zip(
+        result.detections, default.detections, two_posters.truths, strict=True
+    ):
+        assert refined.label == plain.label
+        assert refined.proposals == plain.proposals
+        assert refined.box not in refined.proposals
+        assert box_iou(refined.box.as_xyxy(), truth.box_xyxy) > box_iou(
+            plain.box.as_xyxy(), truth.box_xyxy
+        )
+        assert box_iou(refined.box.as_xyxy(), truth.box_xyxy) >= 0.8
+
+
+@pytest.mark.parametrize(("classify", "crops"), [("refined", 1), ("both", 4)])
+def test_refinement_classify_chooses_the_crops_of_the_vote(
+    two_posters: SyntheticScene, classify: str, crops: int
+) -> None:
+    fake = FakeClassifier(by_colour)
+    config = {"proposals": {"mode": "refined", "refinement": {"classify": classify}}}
+    (detection,) = (
+        pipeline(two_posters, fake, **config).detect(two_posters.scan, two_posters.image).detections
+    )
+    assert fake.n_crops == crops
+    assert detection.label == "red poster"
+    assert detection.box == detection.proposals[0]

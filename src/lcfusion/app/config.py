@@ -20,8 +20,8 @@ A detector settings file (every key optional; shown with its defaults)::
       min_score: 0.0
       scan_z_m: 0.0
       clustering: {eps_m: 0.1, min_samples: 3, features: thesis}
-      proposals: {heights: [1.0, 1.5, 2.0], height_unit: width, anchor: floor,
-                  laser_height_m: 0.3}
+      proposals: {mode: thesis, heights: [1.0, 1.5, 2.0], height_unit: width, anchor: floor,
+                  laser_height_m: 0.3}   # mode: refined reports a box fitted to the object
       reuse: {enabled: false, max_motion_m: 0.05, max_age_s: 1.0}
 
 :func:`load_config` reads any such model; other application settings (bag runs, missions)

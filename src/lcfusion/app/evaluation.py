@@ -65,7 +65,7 @@ PRESETS: Mapping[str, DetectorConfig] = {
         pipeline=PipelineConfig(
             clustering=ClusteringConfig(features="thesis", backend="sklearn", engine="numpy"),
             proposals=ProposalConfig(
-                heights=(120.0, 240.0, 360.0), height_unit="px", anchor="scan_line"
+                mode="thesis", heights=(120.0, 240.0, 360.0), height_unit="px", anchor="scan_line"
             ),
             selection=SelectionMode.CLOSEST,
             voting=VotingScheme.CUMULATIVE,

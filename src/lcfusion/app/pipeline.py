@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pydantic import BaseModel, ConfigDict, Field
 
 from lcfusion.app.localisation import localiser_for
+from lcfusion.core.box_refinement import refine_box
 from lcfusion.core.clustering import ClusteringConfig, SelectionMode, select_clusters
 from lcfusion.core.frames import FrameResult, SensorFrame
 from lcfusion.core.ports import Classifier
@@ -252,10 +253,8 @@ class DetectionPipeline:
             return FrameResult(scan.stamp_s, clusters, [], [], watch.finish())
         selected = select_clusters(clusters, config.selection)
         watch.lap("select")
-        boxes_per_cluster = [
-            propose_boxes(cluster, self._camera, self._extrinsic, config.proposals)
-            for cluster in selected
-        ]
+        boxed = [self._boxes(cluster, image) for cluster in selected]
+        boxes_per_cluster = [boxes for boxes, _ in boxed]
         watch.lap("proposals")
         reused = self._reusable(scan.stamp_s, selected, boxes_per_cluster)
         # Identical boxes (e.g. tall boxes clamped at the image's top edge) are the same crop:
@@ -282,12 +281,45 @@ class DetectionPipeline:
             fresh = [unique[slot] for slot in slots]
         watch.lap("classify")
         predictions = self._merge(scan.stamp_s, selected, boxes_per_cluster, reused, fresh)
-        detections = self._vote_all(selected, boxes_per_cluster, predictions)
+        reported = [box for _, box in boxed]
+        detections = self._vote_all(selected, boxes_per_cluster, predictions, reported)
         watch.lap("vote")
         n_reused = sum(hit is not None for hit in reused)
         return FrameResult(
             scan.stamp_s, clusters, selected, detections, watch.finish(), n_passes, n_reused
         )
+
+    def _boxes(
+        self, cluster: Cluster, image: UInt8Image
+    ) -> tuple[list[BoxProposal], BoxProposal | None]:
+        """The boxes to classify for one cluster (in voting order) and the box to report.
+
+        ``proposals.mode: thesis`` — the proposals of :func:`propose_boxes`, and the voted one
+        is reported (``None`` here). ``refined`` — the refined box is reported; what is
+        classified follows ``refinement.classify`` (by default the same proposals: the refined
+        crop labels worse, docs/detection.md, "Refined boxes"); where every proposal falls
+        outside the image, the refined crop is classified.
+        """
+        proposals = self._config.proposals
+        boxes = propose_boxes(cluster, self._camera, self._extrinsic, proposals)
+        if proposals.mode != "refined":
+            return boxes, None
+        refined = refine_box(
+            cluster,
+            image,
+            self._camera,
+            self._extrinsic,
+            proposals.laser_height_m,
+            proposals.refinement,
+        )
+        if refined is None:
+            return boxes, None
+        classify = proposals.refinement.classify
+        if classify == "refined" or not boxes:
+            return [refined], refined
+        if classify == "both":
+            return [refined, *boxes], refined
+        return boxes, refined
 
     def _reusable(
         self,
@@ -361,12 +393,13 @@ class DetectionPipeline:
         selected: Sequence[Cluster],
         boxes_per_cluster: Sequence[Sequence[BoxProposal]],
         predictions: Sequence[Prediction],
+        reported: Sequence[BoxProposal | None],
     ) -> list[Detection]:
         config = self._config
         interest = set(config.interest_labels)
         detections: list[Detection] = []
         start = 0
-        for cluster, boxes in zip(selected, boxes_per_cluster, strict=True):
+        for cluster, boxes, report in zip(selected, boxes_per_cluster, reported, strict=True):
             mine = predictions[start : start + len(boxes)]
             start += len(boxes)
             if not boxes:
@@ -376,11 +409,13 @@ class DetectionPipeline:
                 continue
             if result.score < config.min_score:
                 continue
+            # Refined mode reports the refined box (with the voted box's probability).
+            box = boxes[result.box_index] if report is None else report
             detections.append(
                 Detection(
                     label=result.label,
                     score=result.score,
-                    box=boxes[result.box_index],
+                    box=box,
                     proposals=tuple(boxes),
                     distance_m=cluster.nearest_m,
                     bearing_rad=cluster.bearing_rad,

@@ -28,6 +28,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from lcfusion.core.box_refinement import RefinementConfig
 from lcfusion.core.geometry import (
     MIN_DEPTH_M,
     is_undistorted_pinhole,
@@ -53,22 +54,29 @@ class ProposalConfig(BaseModel):
     """Settings of the box proposals (see the module docstring for the placement rule).
 
     Attributes:
+        mode: ``"thesis"`` — the boxes below, voted among; ``"refined"`` — one box fitted to
+            the object from the laser and the image (:mod:`lcfusion.core.box_refinement`,
+            applied by the pipeline, which has the image; the boxes below are its fallback
+            when refinement finds no box).
         heights: box heights in ``height_unit``, strictly increasing, one per box.
         height_unit: ``"m"``, ``"px"`` or ``"width"``.
         anchor: ``"floor"`` or ``"scan_line"``.
         laser_height_m: height of the scan plane above the floor, metres (``"floor"`` only).
         margin_frac: each side of the pixel span is widened by this fraction of its width.
         min_width_px: boxes narrower than this are widened symmetrically to it, pixels.
+        refinement: settings of the refined box (``mode: refined``).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    mode: Literal["thesis", "refined"] = "thesis"
     heights: tuple[float, ...] = (1.0, 1.5, 2.0)
     height_unit: Literal["m", "px", "width"] = "width"
     anchor: Literal["floor", "scan_line"] = "floor"
     laser_height_m: float = Field(default=0.3, ge=0.0)
     margin_frac: float = Field(default=0.05, ge=0.0)
     min_width_px: int = Field(default=8, ge=1)
+    refinement: RefinementConfig = RefinementConfig()
 
     @field_validator("heights")
     @classmethod
