@@ -7,6 +7,8 @@ session's validated export (torch builds it once) and ONNX Runtime as the f32 re
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -237,3 +239,33 @@ def test_the_pipeline_finds_the_same_objects_in_f32_and_bf16(
     assert reference[0][0] == "espresso"
     # bf16 keeps the labels here but may pick another of a cluster's boxes in the vote.
     assert [label for label, _ in bf16] == [label for label, _ in reference]
+
+
+_EXIT_DURING_COMPILATION = """
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lcfusion.adapters.classifiers.openvino_runtime import HOT_AFTER, OpenVinoClassifier
+
+classifier = OpenVinoClassifier(Path(sys.argv[1]), threads=1)
+crop = np.zeros((64, 64, 3), dtype=np.uint8)
+for _ in range(HOT_AFTER):  # the last call starts compiling a model for batches of two
+    classifier.classify([crop, crop], top_k=1)
+sys.exit(0)
+"""
+
+
+@pytest.mark.slow
+def test_exiting_while_a_batch_size_compiles_is_a_clean_exit(effnet_onnx_path: Path) -> None:
+    for _ in range(3):
+        done = subprocess.run(
+            [sys.executable, "-c", _EXIT_DURING_COMPILATION, str(effnet_onnx_path)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert done.returncode == 0, done.stderr
+        assert "terminate called" not in done.stderr

@@ -31,8 +31,10 @@ openvino is imported only in this module.
 
 from __future__ import annotations
 
+import atexit
 import logging
 import threading
+import weakref
 from collections import Counter
 from pathlib import Path
 
@@ -96,6 +98,24 @@ def _resolve_precision(precision: str, core: ov.Core) -> str:
             "which OpenVINO does not report here; use 'f32' or 'auto'"
         )
     return precision
+
+
+#: Every live classifier, so that their background compilations finish before the
+#: interpreter exits (see :func:`_finish_compilations`).
+_LIVE: weakref.WeakSet[OpenVinoClassifier] = weakref.WeakSet()
+
+
+@atexit.register
+def _finish_compilations() -> None:
+    """Join every background compilation still running when the interpreter exits.
+
+    A daemon thread left inside OpenVINO's compiler when Python shuts down is torn down with
+    the threads OpenVINO started still joinable, and the C++ runtime aborts the process
+    ("terminate called without an active exception", exit 134) after an otherwise complete
+    run. Waiting for the compilation (a second or so) gives a clean exit instead.
+    """
+    for classifier in list(_LIVE):
+        classifier.wait_for_compilation()
 
 
 class OpenVinoClassifier(OnnxFileClassifier):
@@ -165,6 +185,7 @@ class OpenVinoClassifier(OnnxFileClassifier):
         compiled_for = dynamic.get_property("INFERENCE_PRECISION_HINT")
         self._precision = str(compiled_for.get_type_name())
         super().__init__(spec, path, threads)
+        _LIVE.add(self)
 
     def _compile(self, shape: ov.PartialShape, what: str) -> ov.CompiledModel:
         """The model compiled for input ``shape`` (``what`` names it in the error)."""
