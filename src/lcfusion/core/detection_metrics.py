@@ -7,8 +7,8 @@ Definitions (one frame at a time, then summed over every frame of every scene):
   (default 0.15 m: the laser's points lie on the object's surface, so a correct cluster's
   centroid is within a few centimetres of the footprint; 0.15 m still keeps apart objects
   standing 0.3 m from each other). Each object takes at most one detection and each
-  detection at most one object: an optimal assignment minimising the summed
-  centroid-to-footprint distances among the pairs within tolerance.
+  detection at most one object: an optimal assignment (the most pairs within tolerance,
+  then the smallest summed centroid-to-footprint distance).
 * **Objects that count** (the recall denominator) are labelled objects (not distractors)
   that a person looking at the image would expect found: at least
   ``min_visible_fraction`` of their in-image silhouette unoccluded and at least
@@ -46,8 +46,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
+from lcfusion.core.assignment import match_within
 from lcfusion.core.frames import FrameResult
 from lcfusion.core.ground_truth import NO_LABEL, FrameTruth, ObjectTruth
 from lcfusion.core.types import Detection, IntArray
@@ -123,8 +123,9 @@ def match_detections(
 ) -> list[tuple[int, int, float]]:
     """One-to-one matches (detection index, object index, distance m) within tolerance.
 
-    The assignment minimises the summed centroid-to-footprint distance over pairs within
-    ``tolerance_m`` (laser frame, metres); pairs are returned in detection order.
+    The assignment (:func:`~lcfusion.core.assignment.match_within`) maximises the pairs
+    whose centroid-to-footprint distance (laser frame, metres) is within ``tolerance_m``,
+    then minimises their summed distance; pairs are returned in detection order.
     """
     if not detections or not objects:
         return []
@@ -139,14 +140,7 @@ def match_detections(
             for det in detections
         ]
     )
-    gated = np.where(cost <= tolerance_m, cost, tolerance_m * 1e6)
-    rows, cols = linear_sum_assignment(gated)
-    pairs = [
-        (int(r), int(c), float(cost[r, c]))
-        for r, c in zip(rows, cols, strict=True)
-        if cost[r, c] <= tolerance_m
-    ]
-    return sorted(pairs)
+    return [(r, c, float(cost[r, c])) for r, c in match_within(cost, tolerance_m)]
 
 
 @dataclass(frozen=True)

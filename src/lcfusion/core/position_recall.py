@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import linear_sum_assignment
 
+from lcfusion.core.assignment import match_within
 from lcfusion.core.types import FloatArray
 from lcfusion.errors import EvaluationError
 
@@ -96,17 +96,10 @@ def match_positions(
     clusters = _positions(centroids_m, "cluster centroids")
     labels = _positions(labels_m, "labelled positions")
     n_clusters, n_labels = clusters.shape[0], labels.shape[0]
-    recalled = 0
-    if n_clusters and n_labels:
-        distance = np.hypot(
-            clusters[:, None, 0] - labels[None, :, 0], clusters[:, None, 1] - labels[None, :, 1]
-        )
-        within = distance <= radius_m
-        # A pair beyond the radius costs more than every pair within it together, so the
-        # assignment first maximises the matches within the radius, then shortens them.
-        out_of_reach = 2.0 * radius_m * (min(n_clusters, n_labels) + 1)
-        rows, cols = linear_sum_assignment(np.where(within, distance, out_of_reach))
-        recalled = int(np.count_nonzero(within[rows, cols]))
+    distance = np.hypot(
+        clusters[:, None, 0] - labels[None, :, 0], clusters[:, None, 1] - labels[None, :, 1]
+    )
+    recalled = len(match_within(distance, radius_m))
     return ScanRecall(n_labels, recalled, n_clusters, n_clusters - recalled)
 
 
