@@ -6,12 +6,10 @@ these converters are the only place that knows both. World frame, metres.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from lcfusion.adapters.sim.kinematic2d import World2D
-from lcfusion.adapters.sim.scenario import BoxShape, ObstacleSpec, Scenario
+from lcfusion.adapters.sim.scenario import BoxShape, Scenario, box_corners
 from lcfusion.core.types import FloatArray
 from lcfusion.core.world_map import MapObject, WorldMap
 
@@ -19,16 +17,6 @@ __all__ = ["scenario_map", "world2d_map"]
 
 #: Margin shown around a scenario's room, metres.
 _ROOM_MARGIN_M = 0.3
-
-
-def _box_corners(solid: ObstacleSpec, box: BoxShape) -> FloatArray:
-    """The four floor corners of a box (world frame, metres)."""
-    sx, sy, _ = box.size_m
-    yaw = math.radians(solid.yaw_deg)
-    c, s = math.cos(yaw), math.sin(yaw)
-    local = np.array([[-sx, -sy], [sx, -sy], [sx, sy], [-sx, sy]]) / 2.0
-    corners: FloatArray = local @ np.array([[c, -s], [s, c]]).T + np.asarray(solid.position_m)
-    return corners
 
 
 def scenario_map(scenario: Scenario) -> WorldMap:
@@ -42,14 +30,14 @@ def scenario_map(scenario: Scenario) -> WorldMap:
     polygons: list[FloatArray] = []
     for obstacle in scenario.obstacles:
         if isinstance(obstacle.geometry, BoxShape):
-            polygons.append(_box_corners(obstacle, obstacle.geometry))
+            polygons.append(box_corners(obstacle))
         else:
             circles.append((*obstacle.position_m, obstacle.geometry.radius_m))
     objects = []
     for obj in scenario.objects:
         x, y = obj.position_m
         if isinstance(obj.geometry, BoxShape):
-            objects.append(MapObject(obj.label, x, y, corners_m=_box_corners(obj, obj.geometry)))
+            objects.append(MapObject(obj.label, x, y, corners_m=box_corners(obj)))
         else:
             objects.append(MapObject(obj.label, x, y, radius_m=obj.geometry.radius_m))
     margin = _ROOM_MARGIN_M

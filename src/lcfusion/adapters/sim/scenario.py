@@ -26,9 +26,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from lcfusion.core.types import FloatArray
 from lcfusion.errors import ScenarioError, describe_validation_error
 
 __all__ = [
@@ -327,6 +329,23 @@ class Scenario(_Strict):
         if self.mission.interest_labels is not None:
             return self.mission.interest_labels
         return tuple(dict.fromkeys(obj.label for obj in self.objects))
+
+
+def box_corners(solid: ObstacleSpec) -> FloatArray:
+    """The four floor corners of a box (4×2, world frame, metres, counter-clockwise).
+
+    Raises:
+        ScenarioError: ``solid`` is a cylinder.
+    """
+    if not isinstance(solid.geometry, BoxShape):
+        msg = f"only a box has corners, got {solid.geometry!r}"
+        raise ScenarioError(msg)
+    half_x, half_y = solid.geometry.size_m[0] / 2.0, solid.geometry.size_m[1] / 2.0
+    yaw = math.radians(solid.yaw_deg)
+    rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    local = np.array([[half_x, half_y], [-half_x, half_y], [-half_x, -half_y], [half_x, -half_y]])
+    corners: FloatArray = local @ rotation.T + np.asarray(solid.position_m)
+    return corners
 
 
 def footprint_distance_m(solid: ObstacleSpec, x_m: float, y_m: float) -> float:

@@ -54,6 +54,7 @@ from lcfusion.adapters.sim.scenario import (
     RobotSpec,
     Scenario,
     TextureSpec,
+    box_corners,
     dump_scenario,
     footprint_distance_m,
     parse_scenario,
@@ -409,19 +410,6 @@ class _Layout:
     objects: tuple[ObjectSpec, ...]
 
 
-def _corners(solid: ObstacleSpec) -> FloatArray:
-    """The four footprint corners of a box (4×2, world frame, metres, counter-clockwise)."""
-    if not isinstance(solid.geometry, BoxShape):
-        msg = f"only a box has corners, got {solid.geometry!r}"
-        raise ScenarioError(msg)
-    half_x, half_y = solid.geometry.size_m[0] / 2.0, solid.geometry.size_m[1] / 2.0
-    yaw = math.radians(solid.yaw_deg)
-    rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-    local = np.array([[half_x, half_y], [-half_x, half_y], [-half_x, -half_y], [half_x, -half_y]])
-    corners: FloatArray = local @ rotation.T + np.asarray(solid.position_m)
-    return corners
-
-
 def _bounding_radius_m(solid: ObstacleSpec) -> float:
     if isinstance(solid.geometry, CylinderShape):
         return solid.geometry.radius_m
@@ -448,7 +436,7 @@ def _gap_m(a: ObstacleSpec, b: ObstacleSpec) -> float:
         a, b = b, a
     if isinstance(b.geometry, CylinderShape):
         return max(0.0, footprint_distance_m(a, *b.position_m) - b.geometry.radius_m)
-    corners_a, corners_b = _corners(a), _corners(b)
+    corners_a, corners_b = box_corners(a), box_corners(b)
     if not _boxes_separated(corners_a, corners_b):
         return 0.0
     pairs = [(b, corners_a), (a, corners_b)]
@@ -464,7 +452,7 @@ def _inside_room(solid: ObstacleSpec, room: _Room, gap_m: float) -> bool:
         points = np.array([solid.position_m])
         reach = solid.geometry.radius_m + gap_m
     else:
-        points = _corners(solid)
+        points = box_corners(solid)
         reach = gap_m
     return bool(
         points[:, 0].min() - reach >= room.x_min
@@ -488,7 +476,7 @@ def _bearing_span_rad(solid: ObstacleSpec, pose: Pose2D) -> tuple[float, float]:
         return centre - half, centre + half
     offsets = [
         wrap_angle(math.atan2(y - pose.y_m, x - pose.x_m) - pose.theta_rad - centre)
-        for x, y in _corners(solid)
+        for x, y in box_corners(solid)
     ]
     return centre + min(offsets), centre + max(offsets)
 
