@@ -683,13 +683,12 @@ def _eval_scenes(
         catalogue = scene_generator.load_photo_catalogue(folder)
         described = f"{len(catalogue)} photos in {folder}"
     plans: list[tuple[str, str, Scenario, tuple[Pose2D, ...]]] = []
-    config = scene_generator.SceneConfig()
     for index in range(options.n_generated):
-        scene = scene_generator.generate_scene(index, options.seed, catalogue, config)
+        scene = scene_generator.generate_scene(index, options.seed, catalogue)
         scenario = scene.scenario
         period = 1.0 / scenario.camera.rate_hz
         if scene.mode == "static":
-            poses = tuple(p for p in scene.poses for _ in range(config.frames_per_pose))
+            poses = tuple(p for p in scene.poses for _ in range(scene.frames_per_pose))
         else:
             poses = scene_generator.drive_path(scene.poses[0], scene.drive, period)
         plans.append((scenario.name, scene.mode, scenario, poses))

@@ -292,17 +292,30 @@ class MujocoSimulator:
         self._next_laser_tick += 1
         scan = self.scan()
         image: UInt8Image | None = None
-        image_stamp: float | None = None
         if self._renderer is not None and tick_time >= self._next_camera_time_s - _TIME_EPS_S:
             image = self.render()
-            image_stamp = tick_time
             periods = math.floor((tick_time + _TIME_EPS_S) / self._camera_dt) + 1
             self._next_camera_time_s = periods * self._camera_dt
+        return self._frame(tick_time, scan, image)
+
+    def snapshot(self) -> SensorFrame:
+        """A scan and an image at the current pose and time, without advancing time.
+
+        For holding the robot at poses set with :meth:`place` (evaluation frames).
+
+        Raises:
+            SimulationError: the simulator was created with ``render=False``.
+        """
+        scan = self.scan()
+        return self._frame(self._time_s, scan, self.render())
+
+    def _frame(self, stamp_s: float, scan: LaserScan, image: UInt8Image | None) -> SensorFrame:
+        """The frame of ``scan`` (and ``image``, stamped alike) at the current state."""
         return SensorFrame(
-            stamp_s=tick_time,
+            stamp_s=stamp_s,
             scan=scan,
             image=image,
-            image_stamp_s=image_stamp,
+            image_stamp_s=stamp_s if image is not None else None,
             pose=self._pose,
             twist=self._command,
             camera=self._camera if image is not None else None,

@@ -14,7 +14,6 @@ from collections.abc import Iterator, Sequence
 from lcfusion.adapters.sim.ground_truth import GroundTruthRenderer
 from lcfusion.adapters.sim.scenario import Scenario
 from lcfusion.adapters.sim.simulator import MujocoSimulator
-from lcfusion.core.frames import SensorFrame
 from lcfusion.core.ground_truth import TruthFrame
 from lcfusion.core.types import Pose2D, Twist
 
@@ -41,20 +40,6 @@ def truth_frames(
         sim.send(Twist())
         for pose in poses:
             sim.place(pose)
-            scan = sim.scan()
-            image = sim.render()
-            stamp = sim.now()
-            frame = SensorFrame(
-                stamp_s=stamp,
-                scan=scan,
-                image=image,
-                image_stamp_s=stamp,
-                pose=sim.true_pose,
-                twist=Twist(),
-                camera=sim.camera_model,
-                extrinsic=sim.extrinsic,
-                ground_truth=sim.true_pose,
-                collisions=sim.collisions,
-            )
-            yield TruthFrame(frame, truth.truth(stamp), period_s)
+            frame = sim.snapshot()
+            yield TruthFrame(frame, truth.truth(frame.stamp_s), period_s)
             sim.sleep(period_s)
