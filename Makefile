@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out/demo
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench dist clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,12 +16,14 @@ $(BIN)/.installed: pyproject.toml
 demo: $(BIN)/.installed
 	MUJOCO_GL=egl $(BIN)/lcfusion demo --headless --out $(OUT)
 
-## test: set up, then run the linters, the type checker and the whole test suite
+## test: set up, then run the linters, the type checker and the whole test suite, then build
+## the sdist and wheel and try the wheel in a fresh virtual environment (tests/packaging)
 test: $(BIN)/.installed
 	$(BIN)/ruff check src tests bench examples
 	$(BIN)/ruff format --check src tests bench examples
 	$(BIN)/mypy
 	MUJOCO_GL=egl $(BIN)/pytest
+	MUJOCO_GL=egl $(BIN)/pytest -m wheel tests/packaging
 
 lint: $(BIN)/.installed
 	$(BIN)/ruff check src tests bench examples
@@ -30,5 +32,9 @@ lint: $(BIN)/.installed
 bench: $(BIN)/.installed
 	$(BIN)/python bench/run.py
 
+## dist: build the sdist and the wheel into dist/
+dist: $(BIN)/.installed
+	$(BIN)/python -m build --outdir dist
+
 clean:
-	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) out dist build .pytest_cache .mypy_cache .ruff_cache

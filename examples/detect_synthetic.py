@@ -1,14 +1,17 @@
 """Detect real photos in a generated scene with the real offline model, and write the outputs.
 
 Run: ``python examples/detect_synthetic.py [--out out/examples/synthetic] [--model NAME]``.
+``--inputs-only`` writes the input files and stops (no classifier needed): the example frame
+committed in ``examples/data/two_posters/`` is
+``python examples/detect_synthetic.py --inputs examples/data/two_posters --inputs-only``.
 
 It stands two "posters" on the floor in front of a 361-beam laser (180°, 0.5°) and a 640×480
 camera 0.2 m above it: scikit-image's coffee photo 1.5 m away at +15° and its cat photo
 2.5 m away at −12°. It writes the scene's input files (``scan.json``, ``image.png``,
-``camera.yaml``, ``extrinsic.yaml``) so that ``lcfusion detect`` can be run on them, runs
-the detector in "all objects" mode (one forward pass for the six boxes), prints each
-detection against the ground truth, and writes ``detections.json``, ``annotated.png`` and
-``topdown.png``.
+``camera.yaml``, ``extrinsic.yaml``; into ``--inputs``, by default ``OUT/inputs``) so that
+``lcfusion detect`` can be run on them, runs the detector in "all objects" mode (one forward
+pass for the six boxes), prints each detection against the ground truth, and writes
+``detections.json``, ``annotated.png`` and ``topdown.png``.
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ def main() -> None:
     parser.add_argument("--model", default="efficientnet_lite0")
     parser.add_argument("--backend", default="auto", choices=("auto", "torch", "onnx", "openvino"))
     parser.add_argument("--precision", default="auto", choices=("auto", "f32", "bf16"))
+    parser.add_argument("--inputs", type=Path, help="folder for the input files (OUT/inputs)")
+    parser.add_argument("--inputs-only", action="store_true", help="write the inputs and stop")
     args = parser.parse_args()
 
     scene = make_scene(
@@ -49,7 +54,10 @@ def main() -> None:
         ],
         range_noise_m=0.003,
     )
-    files = scene.save(args.out / "inputs")
+    files = scene.save(args.inputs or args.out / "inputs")
+    if args.inputs_only:
+        print(f"wrote {files.scan}, {files.image}, {files.camera}, {files.extrinsic}")
+        return
     config = DetectorConfig.model_validate(
         {
             "model": {"name": args.model, "backend": args.backend, "precision": args.precision},

@@ -25,7 +25,7 @@ from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
 from lcfusion.app.localisation import localise
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig
-from lcfusion.core.clustering import ClusteringConfig, select_clusters
+from lcfusion.core.clustering import ClusteringConfig, SelectionMode, select_clusters
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.geometry import project_points, scan_to_points
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
@@ -46,7 +46,7 @@ from lcfusion.core.types import (
 from lcfusion.core.voting import VotingScheme, vote
 from lcfusion.errors import LcfusionError
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "BoxProposal",
@@ -68,6 +68,7 @@ __all__ = [
     "Prediction",
     "ProjectionConvention",
     "ProposalConfig",
+    "SelectionMode",
     "SensorFrame",
     "Transform3D",
     "Twist",

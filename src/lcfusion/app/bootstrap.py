@@ -757,6 +757,7 @@ def evaluate_sim(
     """
     from lcfusion.adapters.formats.eval_files import SceneFiles, clear_previous_evaluation
     from lcfusion.adapters.sim.scene_generator import dump_scenario
+    from lcfusion.adapters.sim.simulator import import_mujoco
     from lcfusion.adapters.sim.truth_frames import truth_frames
     from lcfusion.app.eval_report import write_eval_report
     from lcfusion.app.evaluation import Preset, SceneFrames, run_evaluation
@@ -770,6 +771,7 @@ def evaluate_sim(
     plans, catalogue = _eval_scenes(options)
     if not plans:
         raise ConfigError("nothing to evaluate: --scenes 0 and no --scenario")
+    import_mujoco()  # without MuJoCo, fail before a previous evaluation in --out is cleared
     classifiers: dict[ModelConfig, Classifier] = {}
 
     def factory(config: DetectorConfig) -> DetectorFactory:

@@ -10,6 +10,8 @@ import pytest
 from ros_helpers import REPO
 from tests.test_architecture import ROS_PACKAGES
 
+from lcfusion.adapters.ros import INSTALL_HINT
+
 
 def _python(code: str, **env: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
@@ -40,4 +42,4 @@ def test_without_ros_the_cli_says_how_to_install_it() -> None:
     result = _python(code, LCFUSION_ROS_DIST_PACKAGES="/nonexistent")
     assert result.returncode == 2
     assert "error: rospy is not importable (also looked in /nonexistent)" in result.stderr
-    assert "install ROS 1 with scripts/install-ros.sh" in result.stderr
+    assert INSTALL_HINT in result.stderr

@@ -36,8 +36,13 @@ __all__ = [
 
 #: Where Debian installs ROS 1's Python packages for its system ``python3``.
 DEBIAN_DIST_PACKAGES = Path("/usr/lib/python3/dist-packages")
-#: The one-line fix printed whenever ROS 1 is missing.
-INSTALL_HINT = "install ROS 1 with scripts/install-ros.sh"
+#: The one-line fix printed whenever ROS 1 is missing (the checkout's scripts/install-ros.sh
+#: installs the same packages; an installed wheel has no scripts/).
+INSTALL_HINT = (
+    "install ROS 1 from Debian: apt install ros-core python3-rospy python3-rosbag "
+    "python3-sensor-msgs python3-nav-msgs python3-geometry-msgs python3-visualization-msgs "
+    "python3-tf2-ros (a checkout's scripts/install-ros.sh does it)"
+)
 
 
 def _dist_packages() -> Path:

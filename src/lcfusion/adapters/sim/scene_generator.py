@@ -29,13 +29,11 @@ world origin.
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Annotated, Any, Literal
@@ -43,6 +41,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from lcfusion.adapters.classifiers.catalog import imagenet_labels
 from lcfusion.adapters.sim.scenario import (
     BoxShape,
     CameraSpec,
@@ -279,12 +278,6 @@ class SceneConfig(BaseModel):
 _DEFAULT_CONFIG = SceneConfig()
 
 
-@functools.cache
-def _imagenet_classes() -> frozenset[str]:
-    text = resources.files("lcfusion").joinpath("data/imagenet_classes.txt").read_text("utf-8")
-    return frozenset(line for line in text.splitlines() if line)
-
-
 def load_photo_catalogue(folder: Path | str) -> tuple[CataloguePhoto, ...]:
     """The photos of ``folder`` (``*.JPEG``, ``*.jpg``, ``*.png``), sorted by file name.
 
@@ -307,7 +300,7 @@ def load_photo_catalogue(folder: Path | str) -> tuple[CataloguePhoto, ...]:
     if not files:
         msg = f"photo catalogue {root} holds no photo ({', '.join(_PHOTO_SUFFIXES)})"
         raise ScenarioError(msg)
-    classes = _imagenet_classes()
+    classes = frozenset(imagenet_labels())
     photos = []
     for path in files:
         match = _PHOTO_STEM.fullmatch(path.stem)

@@ -40,7 +40,7 @@ def register(subparsers: Any) -> None:
     ros = subparsers.add_parser(
         "ros",
         help="run lcfusion as a live ROS 1 node",
-        description="Live ROS 1 node (needs ROS 1: scripts/install-ros.sh and a roscore).",
+        description="Live ROS 1 node (needs ROS 1 from Debian's packages and a running roscore).",
     )
     commands = ros.add_subparsers(dest="ros_command", metavar="COMMAND", required=True)
     detect = commands.add_parser(
