@@ -93,7 +93,14 @@ def test_mission_drives_to_the_goal_and_dwells_at_the_object_of_interest(
 
 
 def _expect_zero_after(world: Process, commands: TopicRecorder, stream: str) -> None:
-    """Stop ``stream`` in the world: from within the watchdog time on, only zeros are sent."""
+    """Stop ``stream`` in the world: within the watchdog time the robot's last motion command
+    is sent, and only zeros follow.
+
+    A zero may also come *before* the last motion command: the base's own watchdog zeroes a
+    loop that stalls for 0.5 s (a loaded host), and the loop may then still act on a scan the
+    world published just before the stop. So the check is on the last motion command, not on
+    the first zero.
+    """
     world.send(f"stop {stream}")
     stopped_at = time.time()
 
@@ -101,12 +108,15 @@ def _expect_zero_after(world: Process, commands: TopicRecorder, stream: str) -> 
         return [t for t, v, w in _commands(commands) if t > stopped_at and (v, w) == (0, 0)]
 
     wait_until(lambda: bool(zeros()), 5.0, f"a zero-velocity command after stopping {stream}")
-    first_zero = min(zeros())
-    # The watchdog (0.5 s) plus one read timeout and one control period of slack.
-    assert first_zero - stopped_at < WATCHDOG_S + 0.4
     count = len(_commands(commands))
     wait_until(lambda: len(_commands(commands)) >= count + 3, 5.0, "three more commands")
-    assert {(v, w) for t, v, w in _commands(commands) if t >= first_zero} == {(0.0, 0.0)}
+    after = [(t, v, w) for t, v, w in _commands(commands) if t > stopped_at]
+    last_motion = max((t for t, v, w in after if (v, w) != (0, 0)), default=stopped_at)
+    # The watchdog (0.5 s) plus one read timeout and one control period of slack.
+    assert last_motion - stopped_at < WATCHDOG_S + 0.4
+    settled = [(v, w) for t, v, w in after if t > last_motion]
+    assert len(settled) >= 3
+    assert set(settled) == {(0.0, 0.0)}
 
 
 def _resume(world: Process, commands: TopicRecorder, stream: str) -> None:
