@@ -3,7 +3,7 @@
 Usage::
 
     .venv/bin/python bench/bag_throughput.py [--pairs 1000] [--scale 10] [--frames]
-        [--mode fake|localisation]
+        [--mode fake|localisation] [--format ros1 ros2-mcap ...]
 
 Each bag holds ``pairs`` LaserScans (181 beams, 10 Hz) and as many 320×240 JPEG
 CompressedImages 10 ms after each scan, camera_info and a static TF (the scene of
@@ -11,7 +11,8 @@ CompressedImages 10 ms after each scan, camera_info and a static TF (the scene o
 resident memory (``ru_maxrss``) is its own; the number reported as "run peak" is the growth of
 the peak over the process's footprint after imports. ``--mode fake`` runs the full detection
 pipeline with a constant classifier (no network: this measures lcfusion, not the model);
-``--mode localisation`` clusters only.
+``--mode localisation`` clusters only. ``--format`` names the bag formats to compare (ROS 1
+first, the baseline: the same recording written as each format, run one after the other).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -26,6 +28,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from lcfusion.adapters.rosbag import BAG_FORMATS
 from lcfusion.core.types import Prediction, UInt8Image
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,12 +78,13 @@ def child(bag: Path, mode: str, frames: bool) -> None:
     )
 
 
-def write_bag(path: Path, pairs: int) -> float:
-    """Write the benchmark bag; returns its size in MiB."""
+def write_bag(path: Path, pairs: int, bag_format: str) -> float:
+    """Write the benchmark bag (a folder for rosbag2); returns its size in MiB."""
     from tests.bag_scenes import write_scene_bag
 
-    write_scene_bag(path, n_scans=pairs, compressed=True)
-    return path.stat().st_size / 2**20
+    write_scene_bag(path, n_scans=pairs, compressed=True, bag_format=bag_format)
+    files = [path] if path.is_file() else [p for p in path.iterdir() if p.is_file()]
+    return sum(p.stat().st_size for p in files) / 2**20
 
 
 def main() -> None:
@@ -90,6 +94,9 @@ def main() -> None:
     parser.add_argument("--scale", type=int, default=10)
     parser.add_argument("--mode", choices=("fake", "localisation"), default="fake")
     parser.add_argument("--frames", action="store_true", help="also write annotated PNGs")
+    parser.add_argument(
+        "--format", nargs="+", default=["ros1"], choices=BAG_FORMATS, help="bag formats (ros1)"
+    )
     parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child is not None:
@@ -99,24 +106,28 @@ def main() -> None:
         f"mode={args.mode} frames={'on' if args.frames else 'off'} python={sys.version.split()[0]}"
     )
     print(
-        f"{'pairs':>7} {'bag MiB':>8} {'frames':>7} {'s':>7} {'pairs/s':>8} {'base MiB':>9} "
-        f"{'peak MiB':>9} {'run peak':>9}"
+        f"{'format':<12} {'pairs':>7} {'bag MiB':>8} {'frames':>7} {'s':>7} {'pairs/s':>8} "
+        f"{'base MiB':>9} {'peak MiB':>9} {'run peak':>9}"
     )
     with tempfile.TemporaryDirectory() as tmp:
         for pairs in (args.pairs, args.pairs * args.scale):
-            bag = Path(tmp) / f"bench_{pairs}.bag"
-            size = write_bag(bag, pairs)
-            command = [sys.executable, __file__, "--child", str(bag), "--mode", args.mode]
-            if args.frames:
-                command.append("--frames")
-            result = subprocess.run(command, capture_output=True, text=True, check=True)
-            row = json.loads(result.stdout.strip().splitlines()[-1])
-            print(
-                f"{pairs:>7} {size:>8.1f} {row['frames']:>7} {row['wall_s']:>7.1f} "
-                f"{row['rate']:>8.1f} {row['base_mib']:>9.1f} {row['peak_mib']:>9.1f} "
-                f"{row['peak_mib'] - row['base_mib']:>9.1f}"
-            )
-            bag.unlink()
+            for bag_format in args.format:
+                bag = Path(tmp) / f"bench_{pairs}_{bag_format}.bag"
+                size = write_bag(bag, pairs, bag_format)
+                command = [sys.executable, __file__, "--child", str(bag), "--mode", args.mode]
+                if args.frames:
+                    command.append("--frames")
+                result = subprocess.run(command, capture_output=True, text=True, check=True)
+                row = json.loads(result.stdout.strip().splitlines()[-1])
+                print(
+                    f"{bag_format:<12} {pairs:>7} {size:>8.1f} {row['frames']:>7} "
+                    f"{row['wall_s']:>7.1f} {row['rate']:>8.1f} {row['base_mib']:>9.1f} "
+                    f"{row['peak_mib']:>9.1f} {row['peak_mib'] - row['base_mib']:>9.1f}"
+                )
+                if bag.is_dir():
+                    shutil.rmtree(bag)
+                else:
+                    bag.unlink()
 
 
 if __name__ == "__main__":

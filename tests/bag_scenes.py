@@ -1,4 +1,4 @@
-"""Synthetic but realistic ROS 1 bags for the bag tests: a laser, a camera, TF, one object.
+"""Synthetic but realistic ROS 1 and ROS 2 bags for the bag tests: laser, camera, TF, an object.
 
 The scene: a laser at the origin (frame ``laser``), a wall 5 m ahead, and an object 0.4 m
 wide at ``OBJECT_X_M`` straight ahead. The camera's optical frame sits 0.1 m above the laser,
@@ -96,16 +96,18 @@ def write_scene_bag(
     with_tf: bool = True,
     image_size: tuple[int, int] | None = None,
     corrupt_image_at: int | None = None,
+    bag_format: str = "ros1",
 ) -> SceneBag:
     """Write ``n_scans`` scans with one image each (``image_delay_s`` after), camera_info and a
     static TF. ``image_size`` (w, h) writes images of another size than camera_info;
     ``corrupt_image_at`` writes an unusable image for that scan (a corrupt JPEG when
-    ``compressed``, else a 16UC1 depth image)."""
+    ``compressed``, else a 16UC1 depth image). ``bag_format`` is one of
+    :data:`~lcfusion.adapters.rosbag.BAG_FORMATS` (a rosbag2 bag is a folder at ``path``)."""
     image = scene_image()
     if image_size is not None:
         image = np.asarray(cv2.resize(image, image_size), dtype=np.uint8)
     stamps = []
-    with BagWriter(path) as writer:
+    with BagWriter(path, bag_format) as writer:
         if with_tf:
             writer.write_transform(LASER_TO_CAMERA.inverse(), t0_s, static=True)
         for k in range(n_scans):

@@ -21,6 +21,7 @@ HEAVY = (
     "rosbags",
     "mujoco",
     "numba",
+    "mcap",
 )
 
 
@@ -124,6 +125,11 @@ def test_only_the_ros_adapter_imports_rospy_and_the_ros_packages() -> None:
     assert {
         name for name in _importers(ROS_PACKAGES) if not name.startswith("adapters/ros/")
     } == set()
+
+
+def test_only_the_foxglove_adapter_imports_mcap() -> None:
+    assert "adapters/foxglove/mcap_results.py" in _importers(("mcap",))
+    assert {n for n in _importers(("mcap",)) if not n.startswith("adapters/foxglove/")} == set()
 
 
 def test_only_the_render_package_imports_matplotlib() -> None:

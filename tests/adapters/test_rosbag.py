@@ -192,7 +192,7 @@ def test_files_that_are_not_bags_raise_bag_error(
 
 
 def test_missing_file_raises_bag_error(tmp_path: Path) -> None:
-    with pytest.raises(BagError, match="bag file not found"):
+    with pytest.raises(BagError, match="bag not found"):
         BagReader(tmp_path / "none.bag")
 
 

@@ -121,7 +121,7 @@ def test_evaluate_bag_scores_a_labelled_bag_end_to_end(tmp_path: Path) -> None:
 
 
 def test_evaluate_bag_reports_a_missing_bag_file(tmp_path: Path) -> None:
-    with pytest.raises(BagError, match=r"bag file not found: .*absent\.bag"):
+    with pytest.raises(BagError, match=r"bag not found: .*absent\.bag"):
         evaluate_bag(tmp_path / "absent.bag", LABELS)
 
 

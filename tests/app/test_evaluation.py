@@ -113,7 +113,8 @@ class MemoryRecorder:
     def truth(self, truth: FrameTruth) -> None:
         self._log.append((self._name, "truth", truth.stamp_s))
 
-    def detections(self, preset: str, record: FrameRecord) -> None:
+    def detections(self, preset: str, frame: SensorFrame, record: FrameRecord) -> None:
+        assert frame.stamp_s == record.result.stamp_s
         self._log.append((self._name, preset, record.result.stamp_s))
 
     def close(self) -> None:

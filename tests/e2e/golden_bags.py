@@ -58,6 +58,16 @@ def run_detect_bag(bag: Path, out: Path) -> dict[str, object]:
     }
 
 
+def ros2_twin(bag: Path, folder: Path, storage: str) -> Path:
+    """``bag`` converted to rosbag2 (``sqlite3`` or ``mcap`` storage) by rosbags' converter."""
+    from rosbags.convert import convert
+    from rosbags.typesys import Stores, get_typestore
+
+    ros2 = get_typestore(Stores.ROS2_HUMBLE)
+    convert([bag], folder, storage, 9, None, "file", None, ros2, [], [], [], [])
+    return folder
+
+
 def record(path: Path, work: Path) -> None:
     """Write the golden file ``path`` for every shared bag (outputs go under ``work``)."""
     golden = {

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from tests.bag_scenes import OBJECT_X_M, write_scene_bag
 
-from lcfusion.adapters.rosbag import BagReader
+from lcfusion.adapters.rosbag import BAG_FORMATS, BagReader
 from lcfusion.app.cli import main
 from lcfusion.core.position_recall import RecallSummary, match_positions
 
@@ -21,12 +21,14 @@ def _lines(out: Path) -> list[dict[str, object]]:
     return [json.loads(line) for line in text.splitlines()]
 
 
+@pytest.mark.parametrize("bag_format", BAG_FORMATS)
 def test_bag_info_json_follows_the_interface_contract(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], bag_format: str
 ) -> None:
-    bag = write_scene_bag(tmp_path / "scene.bag", n_scans=5)
+    bag = write_scene_bag(tmp_path / "scene.bag", n_scans=5, bag_format=bag_format)
     assert main(["bag-info", str(bag.path), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
+    assert info["format"] == bag_format
     assert {"topics", "start", "end", "duration_s", "selected"} <= set(info)
     for topic in info["topics"]:
         assert {"name", "type", "count", "rate_hz"} <= set(topic)
@@ -111,8 +113,9 @@ def test_leg_tracker_labelled_legs_are_found_by_localisation(
     assert recall >= 0.99
 
 
-def test_detect_bag_resume_continues_where_it_stopped(tmp_path: Path) -> None:
-    bag = write_scene_bag(tmp_path / "scene.bag", n_scans=6)
+@pytest.mark.parametrize("bag_format", BAG_FORMATS)
+def test_detect_bag_resume_continues_where_it_stopped(tmp_path: Path, bag_format: str) -> None:
+    bag = write_scene_bag(tmp_path / "scene.bag", n_scans=6, bag_format=bag_format)
     out = tmp_path / "out"
     argv = ["detect-bag", str(bag.path), "--no-camera", "--quiet", "--out", str(out)]
     assert main([*argv, "--end", "0.25"]) == 0
@@ -139,3 +142,30 @@ def test_detect_bag_with_the_real_model_recognises_the_photo(tmp_path: Path) -> 
     assert sum(summary["label_counts"].values()) == 4
     if Path(__file__).resolve().parents[2].joinpath("..", "shared", "data", "objects").is_dir():
         assert summary["label_counts"] == {"carton": 4}
+
+
+@pytest.mark.torch
+@pytest.mark.slow
+@pytest.mark.parametrize("compressed", [False, True], ids=["rgb8", "jpeg"])
+def test_detect_bag_writes_the_same_records_from_ros1_and_ros2_bags_of_one_recording(
+    tmp_path: Path, compressed: bool
+) -> None:
+    pytest.importorskip("torch")
+    records = {}
+    for bag_format in BAG_FORMATS:
+        bag = write_scene_bag(
+            tmp_path / f"scene_{bag_format}.bag",
+            n_scans=4,
+            compressed=compressed,
+            bag_format=bag_format,
+        )
+        out = tmp_path / f"out_{bag_format}"
+        argv = ["detect-bag", str(bag.path), "--quiet", "--device", "cpu", "--out", str(out)]
+        assert main(argv) == 0
+        records[bag_format] = [
+            {k: v for k, v in line.items() if k != "timing_ms"} for line in _lines(out)
+        ]
+    assert len(records["ros1"]) == 4
+    assert all(line["detections"] for line in records["ros1"])
+    assert records["ros2-sqlite"] == records["ros1"]
+    assert records["ros2-mcap"] == records["ros1"]

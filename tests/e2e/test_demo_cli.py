@@ -77,7 +77,12 @@ def test_demo_reaches_the_goal_and_stops_at_the_espresso_box(tmp_path: Path) -> 
 @pytest.mark.torch
 @pytest.mark.slow
 @pytest.mark.usefixtures("sim_ready")
-def test_a_recorded_sim_bag_reproduces_the_demo_detections(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("bag_format", "name"), [("ros1", "run.bag"), ("ros2-sqlite", "run"), ("ros2-mcap", "run")]
+)
+def test_a_recorded_sim_bag_reproduces_the_demo_detections(
+    tmp_path: Path, bag_format: str, name: str
+) -> None:
     from lcfusion.adapters.rosbag import BagReader
     from lcfusion.adapters.sim import load_scenario
     from lcfusion.app.bag_run import BagRunOptions
@@ -85,11 +90,12 @@ def test_a_recorded_sim_bag_reproduces_the_demo_detections(tmp_path: Path) -> No
     from lcfusion.app.config import load_detector_config
     from lcfusion.app.demo import detector_config_for
 
-    bag = tmp_path / "run.bag"
+    bag = tmp_path / name
     demo = tmp_path / "demo"
     argv = ["record-sim", str(SHORT_LAB), "--out", str(bag), "--report", str(demo), "--quiet"]
-    assert main(argv) == 0
+    assert main([*argv, "--format", bag_format]) == 0
     with BagReader(bag) as reader:
+        assert reader.format == bag_format
         counts = {topic.name: topic.count for topic in reader.topics()}
     assert {
         "/scan",
@@ -103,7 +109,7 @@ def test_a_recorded_sim_bag_reproduces_the_demo_detections(tmp_path: Path) -> No
     assert counts["/camera/camera_info"] == counts["/camera/image_raw"]
     assert counts["/odom"] == counts["/tf"] == counts["/scan"]
     config = detector_config_for(load_scenario(SHORT_LAB))
-    assert load_detector_config(tmp_path / "run.bag.detector.yaml") == config
+    assert load_detector_config(tmp_path / f"{name}.detector.yaml") == config
     replay = tmp_path / "replay"
     detect_bag(bag, BagRunOptions(out_dir=replay, write_frames=False), config)
     demo_frames = _by_stamp(demo / "detections.jsonl")
@@ -158,3 +164,16 @@ def test_record_sim_refuses_to_overwrite_a_bag(
     bag.write_bytes(b"")
     assert main(["record-sim", str(SHORT_LAB), "--out", str(bag), "--quiet"]) == 2
     assert "does not overwrite bags" in capsys.readouterr().err
+
+
+def test_record_sim_offers_every_format_the_bag_writer_writes() -> None:
+    from lcfusion.adapters.rosbag import BAG_FORMATS
+    from lcfusion.app.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["record-sim", "--out", "x"])
+    assert args.format == "ros1"
+    for bag_format in BAG_FORMATS:
+        assert parser.parse_args(["record-sim", "--out", "x", "--format", bag_format]).format
+    with pytest.raises(SystemExit):
+        parser.parse_args(["record-sim", "--out", "x", "--format", "ros3"])

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 import pytest
-from tests.e2e.golden_bags import run_detect_bag, shared_bags
+from tests.e2e.golden_bags import ros2_twin, run_detect_bag, shared_bags
 
 GOLDEN = Path(__file__).with_name("golden") / "detect_bag_shared.json"
 
@@ -34,3 +34,25 @@ def test_detect_bag_writes_the_golden_records_for_every_shared_bag(
         pairs = enumerate(zip(digests, expected, strict=True))
         first_diff = next((i for i, (a, b) in pairs if a != b), None)
         assert first_diff is None, f"{name}: record {first_diff} differs from the golden one"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("storage", "opened"), [("sqlite3", "folder"), ("mcap", "mcap file")])
+def test_detect_bag_writes_the_golden_records_for_the_ros2_twin_of_every_shared_bag(
+    shared_data: Path, tmp_path: Path, storage: str, opened: str
+) -> None:
+    golden: dict[str, dict[str, object]] = json.loads(GOLDEN.read_text(encoding="utf-8"))
+    twins = 0
+    for bag in shared_bags(shared_data):
+        want = golden[str(bag.relative_to(shared_data))]
+        if want["exit_code"] != 0 or bag.name == "demo_indexfixed.bag":
+            # rosbags cannot convert a bag it cannot read (demo.bag's broken index) nor one
+            # whose definitions predate its ROS 1 reader (demo_indexfixed.bag, 2010).
+            continue
+        folder = ros2_twin(bag, tmp_path / f"{bag.stem}_{storage}", storage)
+        path = folder if opened == "folder" else next(folder.glob("*.mcap"))
+        got = run_detect_bag(path, tmp_path / f"out_{bag.stem}_{storage}")
+        assert (got["exit_code"], got["error"]) == (0, None), bag.name
+        assert got["digests"] == want["digests"], bag.name
+        twins += 1
+    assert twins == 6

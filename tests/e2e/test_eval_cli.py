@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from tests.e2e.golden_bags import ros2_twin
 
 from lcfusion.adapters.sim.scenario import load_scenario
 from lcfusion.app.cli import main
@@ -179,3 +180,19 @@ def test_eval_bag_without_labels_counts_clusters_on_every_scan_topic(
     assert document["scans"] == 1304
     assert document["recall"] is None
     assert document["clusters_per_scan"] > 0
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_eval_bag_of_a_ros2_twin_gives_the_ros1_figures(
+    leg_tracker: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], storage: str
+) -> None:
+    bag = leg_tracker / "positive_1_extracted.bag"
+    twin = ros2_twin(bag, tmp_path / "twin", storage)
+    assert main(["eval", "bag", str(bag), "--labels", "/leg_cluster_positions", "--json"]) == 0
+    ros1 = _last_json(capsys)
+    assert main(["eval", "bag", str(twin), "--labels", "/leg_cluster_positions", "--json"]) == 0
+    ros2 = _last_json(capsys)
+    volatile = ("bag", "wall_s", "scans_per_s", "timing_ms")
+    assert {k: v for k, v in ros2.items() if k not in volatile} == {
+        k: v for k, v in ros1.items() if k not in volatile
+    }

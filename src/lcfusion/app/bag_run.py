@@ -12,7 +12,9 @@ warning log and the detectors — runs a :class:`~lcfusion.core.ports.FrameDetec
 * ``warnings.jsonl`` — one line per message that could not be used (and why);
 * ``summary.json`` — counts per label, per-stage latency percentiles, warnings by kind, the
   synchronisation report and the run's status (``complete``, ``truncated``,
-  ``interrupted``, ``failed``).
+  ``interrupted``, ``failed``);
+* with ``--mcap FILE``, every processed frame's scan, image, pose, detections and picture in
+  an MCAP file for Foxglove (:class:`~lcfusion.core.ports.ResultRecorder`).
 
 Ctrl-C or a crash leaves every line written so far and still writes the summary; a resumed
 run continues after the last complete record (candidates are numbered in bag order, so the
@@ -45,7 +47,7 @@ from lcfusion.adapters.rosbag.info import TopicSelection
 from lcfusion.adapters.rosbag.reader import BagReader
 from lcfusion.core.clustering import ClusteringConfig
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
-from lcfusion.core.ports import DetectionSink, FrameDetector
+from lcfusion.core.ports import DetectionSink, FrameDetector, ResultRecorder
 from lcfusion.core.sync import SyncConfig
 from lcfusion.core.types import CameraModel, Extrinsic, UInt8Image
 from lcfusion.errors import BagError, ConfigError, LcfusionError
@@ -96,6 +98,8 @@ class BagRunOptions:
         video_fps: also write the annotated frames as an MP4 (OpenCV ``mp4v``) at this
             frame rate; ``None`` for no video. Each run (a resumed one too) writes its own
             ``video_NNNNNN.mp4``, named by the first candidate index it may hold.
+        mcap_path: also write the results as this MCAP file for Foxglove; ``None`` for none.
+            Not with ``resume`` (an MCAP file cannot be appended to).
         sync: pairing parameters (slop, offset).
         clustering: DBSCAN parameters for localisation-only runs.
     """
@@ -113,12 +117,18 @@ class BagRunOptions:
     resume: bool = False
     write_frames: bool = True
     video_fps: float | None = None
+    mcap_path: Path | None = None
     sync: SyncConfig = field(default_factory=lambda: DEFAULT_SYNC)
     clustering: ClusteringConfig = field(default_factory=ClusteringConfig)
 
     def __post_init__(self) -> None:
         if self.video_fps is not None and not self.video_fps > 0.0:
             raise ConfigError(f"--video fps must be positive, got {self.video_fps}")
+        if self.mcap_path is not None and self.resume:
+            raise ConfigError(
+                f"--mcap cannot be combined with --resume: an MCAP file cannot be appended to "
+                f"({self.mcap_path}); resume without --mcap, or run again into a new --out"
+            )
         if self.every < 1:
             raise ConfigError(f"--every must be >= 1, got {self.every}")
         if self.start_s is not None and self.end_s is not None and not self.end_s > self.start_s:
@@ -182,6 +192,8 @@ class BagRunParts:
         detectors: the detector for a calibration (camera mode); ``None`` without a camera.
         resume_after_index: candidates up to this index were written by an earlier run.
         video: receives every annotated frame (``--video``), or ``None``.
+        recorder: receives every processed frame with its record and picture (``--mcap``),
+            or ``None``.
     """
 
     frames: BagFrames
@@ -191,6 +203,7 @@ class BagRunParts:
     detectors: DetectorFactory | None = None
     resume_after_index: int = -1
     video: VideoWriter | None = None
+    recorder: ResultRecorder | None = None
 
 
 def camera_mode(reader: BagReader, selection: TopicSelection, options: BagRunOptions) -> bool:
@@ -289,7 +302,8 @@ class _Run:
             return
         timing = dict(result.timing_ms)
         frame_name: str | None = None
-        if self.options.write_frames or self.video is not None:
+        picture: UInt8Image | None = None
+        if self.options.write_frames or self.video is not None or self.parts.recorder is not None:
             start = time.perf_counter()
             picture = self._picture(frame, result)
             if self.options.write_frames:
@@ -299,7 +313,10 @@ class _Run:
                 self.video.write(picture)
             timing["render"] = (time.perf_counter() - start) * 1e3
         timed = dataclasses.replace(result, timing_ms=timing)
-        self.parts.sink.write(FrameRecord(timed, index, frame.image_stamp_s, frame_file=frame_name))
+        record = FrameRecord(timed, index, frame.image_stamp_s, frame_file=frame_name)
+        self.parts.sink.write(record)
+        if self.parts.recorder is not None:
+            self.parts.recorder.write(frame, record, picture)
         self.frames_this_run += 1
 
     def _picture(self, frame: SensorFrame, result: FrameResult) -> UInt8Image:
@@ -311,6 +328,8 @@ class _Run:
     def close(self) -> None:
         if self.video is not None:
             self.video.close()
+        if self.parts.recorder is not None:
+            self.parts.recorder.close()
         self.parts.sink.close()
         self.parts.warnings.close()
 

@@ -9,10 +9,11 @@ one place. The module holds one concern, composition, in sections per service.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -31,7 +32,7 @@ from lcfusion.app.config import (
     load_node_config,
 )
 from lcfusion.app.pipeline import DetectionPipeline, LocalisationDetector
-from lcfusion.core.ports import Classifier, FrameDetector
+from lcfusion.core.ports import Classifier, FrameDetector, ResultRecorder
 from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import CameraModel, Extrinsic, Pose2D, Transform3D, UInt8Image
 from lcfusion.errors import ConfigError
@@ -39,6 +40,7 @@ from lcfusion.errors import ConfigError
 if TYPE_CHECKING:
     # The parts of one service each: imported where they are built, so that importing this
     # module (and ``lcfusion``, whose public ``build_pipeline`` lives here) stays light.
+    from lcfusion.adapters.foxglove import McapResultWriter
     from lcfusion.adapters.ros import RosClock, RosDetectionSink, RosRobotBase, RosSensorSource
     from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim
     from lcfusion.adapters.sim.oracle import OracleDetector
@@ -235,6 +237,32 @@ def _has_index(document: dict[str, object]) -> bool:
     return isinstance(document.get("index"), int)
 
 
+def _mcap_writer(
+    path: Path | None, static_transforms: Sequence[Transform3D] = ()
+) -> McapResultWriter | None:
+    """The ``--mcap`` results file of a run (Foxglove), or ``None`` without a path.
+
+    Raises:
+        FormatError: ``path`` cannot be opened for writing.
+    """
+    if path is None:
+        return None
+    from lcfusion.adapters.foxglove import McapResultWriter
+
+    return McapResultWriter(path, static_transforms)
+
+
+@contextlib.contextmanager
+def _closed_on_error(recorder: ResultRecorder | None) -> Iterator[None]:
+    """Close ``recorder`` (finishing its file) when building the rest of a run fails."""
+    try:
+        yield
+    except BaseException:
+        if recorder is not None:
+            recorder.close()
+        raise
+
+
 def detect_bag(
     bag_path: str | Path,
     options: BagRunOptions,
@@ -243,12 +271,15 @@ def detect_bag(
     detectors: DetectorFactory | None = None,
     localiser: FrameDetector | None = None,
     progress: bool = False,
+    recorder: ResultRecorder | None = None,
 ) -> BagRunSummary:
     """Run the detector over a bag (``lcfusion detect-bag``): build the parts, then run them.
 
-    Opens the bag, selects its topics, opens ``detections.jsonl`` and ``warnings.jsonl`` in
-    ``options.out_dir`` (appending after the complete records with ``options.resume``) and
-    hands them with the bag's frames to :func:`lcfusion.app.bag_run.run_bag`.
+    Opens the bag, selects its topics, opens the ``options.mcap_path`` MCAP file (before
+    anything else is written, so a bad path costs nothing), ``detections.jsonl`` and
+    ``warnings.jsonl`` in ``options.out_dir`` (appending after the complete records with
+    ``options.resume``) and hands them with the bag's frames to
+    :func:`lcfusion.app.bag_run.run_bag`.
 
     Args:
         bag_path: the bag file.
@@ -258,10 +289,12 @@ def detect_bag(
         detectors: replaces the :class:`DetectorCache` (camera mode) entirely.
         localiser: replaces the localisation-only detector (runs without a camera).
         progress: show a progress bar on stderr.
+        recorder: replaces the MCAP file of ``options.mcap_path`` (a fake in tests).
 
     Raises:
         BagError: an unreadable bag, no LaserScan topic, images without camera_info.
         ConfigError: bad options, or an output folder holding a run without ``resume``.
+        FormatError: the MCAP file cannot be opened for writing.
     """
     from lcfusion.adapters.formats.jsonl import JsonlDetectionSink, OpenMode, WarningLog
     from lcfusion.adapters.render.video import VideoWriter
@@ -277,41 +310,45 @@ def detect_bag(
         )
         camera_mode = bag_run.camera_mode(reader, selection, options)
         bag_run.check_out_dir(out, options.resume)
-        mode: OpenMode = "append" if options.resume else "replace"
-        sink = JsonlDetectionSink(out / bag_run.DETECTIONS_FILE, mode, check=_has_index)
-        warnings = WarningLog(out / bag_run.WARNINGS_FILE, mode)
-        frames = BagFrames(
-            reader,
-            selection,
-            camera_mode,
-            options.sync,
-            warnings.warn,
-            camera=options.camera,
-            extrinsic=options.extrinsic,
-            start_s=None if options.start_s is None else reader.start_s + options.start_s,
-            end_s=None if options.end_s is None else reader.start_s + options.end_s,
-        )
-        if detectors is None and camera_mode:
-            detectors = DetectorCache(config, classifier).detector_for
-        last = sink.last_kept
-        resume_after = -1 if last is None else int(last["index"])
-        parts = bag_run.BagRunParts(
-            frames=frames,
-            sink=sink,
-            warnings=warnings,
-            localiser=(
-                localiser
-                if localiser is not None
-                else LocalisationDetector(options.clustering, options.extrinsic)
-            ),
-            detectors=detectors,
-            resume_after_index=resume_after,
-            video=(
-                None
-                if options.video_fps is None
-                else VideoWriter(out / f"video_{resume_after + 1:06d}.mp4", options.video_fps)
-            ),
-        )
+        if recorder is None:
+            recorder = _mcap_writer(options.mcap_path)
+        with _closed_on_error(recorder):
+            mode: OpenMode = "append" if options.resume else "replace"
+            sink = JsonlDetectionSink(out / bag_run.DETECTIONS_FILE, mode, check=_has_index)
+            warnings = WarningLog(out / bag_run.WARNINGS_FILE, mode)
+            frames = BagFrames(
+                reader,
+                selection,
+                camera_mode,
+                options.sync,
+                warnings.warn,
+                camera=options.camera,
+                extrinsic=options.extrinsic,
+                start_s=None if options.start_s is None else reader.start_s + options.start_s,
+                end_s=None if options.end_s is None else reader.start_s + options.end_s,
+            )
+            if detectors is None and camera_mode:
+                detectors = DetectorCache(config, classifier).detector_for
+            last = sink.last_kept
+            resume_after = -1 if last is None else int(last["index"])
+            parts = bag_run.BagRunParts(
+                frames=frames,
+                sink=sink,
+                warnings=warnings,
+                localiser=(
+                    localiser
+                    if localiser is not None
+                    else LocalisationDetector(options.clustering, options.extrinsic)
+                ),
+                detectors=detectors,
+                resume_after_index=resume_after,
+                video=(
+                    None
+                    if options.video_fps is None
+                    else VideoWriter(out / f"video_{resume_after + 1:06d}.mp4", options.video_fps)
+                ),
+                recorder=recorder,
+            )
         return bag_run.run_bag(parts, options, progress)
 
 
@@ -433,7 +470,8 @@ def run_demo(
 
     Builds the parts — the scenario, :class:`MujocoSimulator` (sensor source, robot base and
     clock at once), the pipeline with the real classifier (or ``classifier``), and the
-    recorders (``detections.jsonl``, ``camera.mp4``, the bag of ``options.bag_path`` with its
+    recorders (the MCAP file of ``options.mcap_path`` first, so that a bad path costs nothing,
+    ``detections.jsonl``, ``camera.mp4``, the bag of ``options.bag_path`` with its
     ``.detector.yaml`` sidecar) — then runs :func:`lcfusion.app.demo.run_scenario`, scores the
     run (:func:`lcfusion.app.demo.score_run`) and writes the report
     (:func:`lcfusion.app.demo.write_report`) when ``options.out_dir`` is set.
@@ -448,6 +486,7 @@ def run_demo(
         SimulationError: MuJoCo or its renderer is unavailable.
         ClassifierError: the classifier cannot be built.
         ConfigError: ``options.seconds`` is not positive.
+        FormatError: the MCAP file cannot be opened for writing.
     """
     from lcfusion.adapters.formats.jsonl import JsonlDetectionSink
     from lcfusion.adapters.render.video import VideoWriter
@@ -478,29 +517,33 @@ def run_demo(
     with MujocoSimulator(scenario, duration_s=mission_config.timeout_s + 1.0) as sim:
         camera = sim.camera_model
         pipeline = build_pipeline(camera, sim.extrinsic, detector_config, classifier)
-        if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
-        parts = DemoParts(
-            scenario=scenario,
-            sim=sim,
-            pipeline=pipeline,
-            sink=None if out is None else JsonlDetectionSink(out / "detections.jsonl"),
-            video=(
-                VideoWriter(
-                    out / "camera.mp4",
-                    scenario.camera.rate_hz,
-                    (camera.width_px, camera.height_px),
-                )
-                if out is not None and options.video
-                else None
-            ),
-            bag=(
-                None
-                if options.bag_path is None
-                else FrameBagRecorder(options.bag_path, _sensor_mounts(scenario, sim.extrinsic))
-            ),
-            out_dir=out,
-        )
+        mounts = _sensor_mounts(scenario, sim.extrinsic)
+        recorder = _mcap_writer(options.mcap_path, mounts)
+        with _closed_on_error(recorder):
+            if out is not None:
+                out.mkdir(parents=True, exist_ok=True)
+            parts = DemoParts(
+                scenario=scenario,
+                sim=sim,
+                pipeline=pipeline,
+                sink=None if out is None else JsonlDetectionSink(out / "detections.jsonl"),
+                video=(
+                    VideoWriter(
+                        out / "camera.mp4",
+                        scenario.camera.rate_hz,
+                        (camera.width_px, camera.height_px),
+                    )
+                    if out is not None and options.video
+                    else None
+                ),
+                bag=(
+                    None
+                    if options.bag_path is None
+                    else FrameBagRecorder(options.bag_path, mounts, format=options.bag_format)
+                ),
+                out_dir=out,
+                recorder=recorder,
+            )
         run = run_scenario(parts, mission_config, options.parallel, options.progress, on_frame)
     if options.bag_path is not None:
         _write_bag_sidecar(options.bag_path, scenario, detector_config)
@@ -767,6 +810,8 @@ def evaluate_sim(
         raise ConfigError(f"--scenes must be >= 0, got {options.n_generated}")
     if options.gallery_size < 0:
         raise ConfigError(f"--gallery must be >= 0, got {options.gallery_size}")
+    if options.mcap and options.out_dir is None:
+        raise ConfigError("--mcap needs an output folder (--out)")
     configs = _preset_configs(options)
     plans, catalogue = _eval_scenes(options)
     if not plans:
@@ -791,7 +836,14 @@ def evaluate_sim(
 
     def recorder_for(name: str) -> SceneFiles:
         assert scenes_dir is not None
-        return SceneFiles(scenes_dir / name)
+        folder = scenes_dir / name
+
+        def mcap_for(preset: str) -> ResultRecorder:
+            writer = _mcap_writer(folder / f"detections_{preset}.mcap")
+            assert writer is not None
+            return writer
+
+        return SceneFiles(folder, mcap_for if options.mcap else None)
 
     if out is not None:
         clear_previous_evaluation(out)

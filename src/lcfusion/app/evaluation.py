@@ -40,7 +40,7 @@ from lcfusion.core.detection_metrics import (
     MatchConfig,
     MatchedDetection,
 )
-from lcfusion.core.frames import FrameRecord
+from lcfusion.core.frames import FrameRecord, SensorFrame
 from lcfusion.core.ground_truth import FrameTruth, TruthFrame
 from lcfusion.core.ports import FrameDetector
 from lcfusion.core.proposals import ProposalConfig
@@ -91,6 +91,8 @@ class EvalSimOptions:
         objects: the photo catalogue folder (``None``: the default one, if present).
         out_dir: the report folder, or ``None`` to write nothing.
         gallery_size: worst frames kept per preset.
+        mcap: also write each scene's frames and each preset's results as
+            ``scenes/<scene>/detections_<preset>.mcap`` for Foxglove (needs ``out_dir``).
     """
 
     scenes: int | None = None
@@ -102,6 +104,7 @@ class EvalSimOptions:
     objects: Path | None = None
     out_dir: Path | None = None
     gallery_size: int = 8
+    mcap: bool = False
 
     @property
     def n_generated(self) -> int:
@@ -124,6 +127,8 @@ class EvalSimOptions:
             parts += ["--model", self.model]
         if self.objects is not None:
             parts += ["--objects", str(self.objects)]
+        if self.mcap:
+            parts.append("--mcap")
         return " ".join(parts)
 
 
@@ -158,8 +163,8 @@ class SceneRecorder(Protocol):
     def truth(self, truth: FrameTruth) -> None:
         """Write one frame's ground truth."""
 
-    def detections(self, preset: str, record: FrameRecord) -> None:
-        """Write one frame's record of ``preset``."""
+    def detections(self, preset: str, frame: SensorFrame, record: FrameRecord) -> None:
+        """Write one frame's record of ``preset`` (``frame``: the sensor data it came from)."""
 
     def close(self) -> None:
         """Flush and close the scene's files."""
@@ -341,7 +346,7 @@ def run_evaluation(
                         record = FrameRecord(
                             result, index=index, image_stamp_s=frame.image_stamp_s, pose=frame.pose
                         )
-                        recorder.detections(preset.name, record)
+                        recorder.detections(preset.name, frame, record)
                 count = index + 1
                 if progress is not None:
                     progress(scene.name, count)

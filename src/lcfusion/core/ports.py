@@ -30,6 +30,7 @@ __all__ = [
     "DetectionSink",
     "FrameDetector",
     "Localiser",
+    "ResultRecorder",
     "RobotBase",
     "SensorSource",
 ]
@@ -140,4 +141,23 @@ class DetectionSink(Protocol):
 
     def close(self) -> None:
         """Flush and release resources."""
+        ...
+
+
+class ResultRecorder(Protocol):
+    """Records each processed frame with its result and the picture the run drew of it.
+
+    :class:`~lcfusion.adapters.foxglove.McapResultWriter` writes every call as messages of an
+    MCAP file for Foxglove (``--mcap``); the tests keep the calls in a list. The bag run and
+    the demo call :meth:`write` right after their :class:`DetectionSink` took the record, and
+    :meth:`close` where they close their other outputs (also on Ctrl-C or an error).
+    """
+
+    def write(self, frame: SensorFrame, record: FrameRecord, picture: UInt8Image | None) -> None:
+        """Record one processed frame: its sensor data, the record written for it, and the
+        annotated picture (RGB, H×W×3; ``None`` when the run drew none)."""
+        ...
+
+    def close(self) -> None:
+        """Finish the recording (it must be complete and readable afterwards); idempotent."""
         ...

@@ -580,7 +580,7 @@ def test_stamps_round_to_the_nearest_nanosecond(factory: str) -> None:
 def test_a_negative_stamp_is_a_ros_error(tmp_path: Path) -> None:
     with (
         BagWriter(tmp_path / "n.bag") as writer,
-        pytest.raises(RosError, match=re.escape("ROS 1 stamps must be finite and >= 0 s, got -1")),
+        pytest.raises(RosError, match=re.escape("ROS stamps must be finite and >= 0 s, got -1")),
     ):
         writer.write_odometry(Pose2D(0.0, 0.0, 0.0), -1.0)
 

@@ -3,18 +3,21 @@
 In the scene's folder: ``ground_truth.jsonl`` (one :func:`~lcfusion.adapters.formats.records.
 truth_record` per camera frame) and ``detections_<preset>.jsonl`` (one
 :func:`~lcfusion.adapters.formats.records.record_document` per frame, same stamps and the
-same frame ``index``), each line flushed as it is written.
+same frame ``index``), each line flushed as it is written; optionally one more recording per
+preset (a :class:`~lcfusion.core.ports.ResultRecorder`, e.g. ``detections_<preset>.mcap``).
 """
 
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 from lcfusion.adapters.formats.jsonl import JsonlDetectionSink, JsonLinesFile
 from lcfusion.adapters.formats.records import truth_record
-from lcfusion.core.frames import FrameRecord
+from lcfusion.core.frames import FrameRecord, SensorFrame
 from lcfusion.core.ground_truth import FrameTruth
+from lcfusion.core.ports import ResultRecorder
 
 __all__ = ["EVAL_FOLDERS", "SceneFiles", "clear_previous_evaluation"]
 
@@ -41,12 +44,18 @@ class SceneFiles:
 
     Args:
         folder: the scene's folder (created; files in it are replaced).
+        recorder_for: opens one more recording of a preset's frames and records, by preset
+            name, on its first record (``None``: none).
     """
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(
+        self, folder: Path, recorder_for: Callable[[str], ResultRecorder] | None = None
+    ) -> None:
         self._folder = folder
         self._truth = JsonLinesFile(folder / "ground_truth.jsonl", "replace")
         self._sinks: dict[str, JsonlDetectionSink] = {}
+        self._recorder_for = recorder_for
+        self._recorders: dict[str, ResultRecorder] = {}
 
     @property
     def folder(self) -> Path:
@@ -57,16 +66,23 @@ class SceneFiles:
         """Append one frame's ground truth."""
         self._truth.write(truth_record(truth))
 
-    def detections(self, preset: str, record: FrameRecord) -> None:
-        """Append one frame's record of ``preset`` (its file opened on first use)."""
+    def detections(self, preset: str, frame: SensorFrame, record: FrameRecord) -> None:
+        """Append one frame's record of ``preset`` (its files opened on first use)."""
         sink = self._sinks.get(preset)
         if sink is None:
             sink = JsonlDetectionSink(self._folder / f"detections_{preset}.jsonl")
             self._sinks[preset] = sink
         sink.write(record)
+        if self._recorder_for is not None:
+            recorder = self._recorders.get(preset)
+            if recorder is None:
+                recorder = self._recorders[preset] = self._recorder_for(preset)
+            recorder.write(frame, record, None)
 
     def close(self) -> None:
         """Flush and close every file."""
         self._truth.close()
         for sink in self._sinks.values():
             sink.close()
+        for recorder in self._recorders.values():
+            recorder.close()

@@ -1,4 +1,4 @@
-"""Image files: reading them as RGB uint8 arrays and writing RGB arrays back (OpenCV).
+"""Image files: reading them as RGB uint8 arrays, writing and encoding RGB arrays (OpenCV).
 
 lcfusion's images are always RGB, H×W×3, uint8; OpenCV's BGR order is converted here and
 nowhere else. Grey images become three equal channels; an alpha channel is dropped; 16-bit
@@ -8,6 +8,7 @@ files are scaled to 8 bits by OpenCV.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -15,7 +16,10 @@ import numpy as np
 from lcfusion.core.types import UInt8Image, rgb_image
 from lcfusion.errors import ImageError
 
-__all__ = ["load_image_rgb", "save_image_rgb"]
+__all__ = ["ImageFormat", "encode_image_rgb", "load_image_rgb", "save_image_rgb"]
+
+#: The in-memory encodings of :func:`encode_image_rgb`.
+ImageFormat = Literal["jpeg", "png"]
 
 
 def load_image_rgb(path: str | Path) -> UInt8Image:
@@ -50,3 +54,18 @@ def save_image_rgb(image: UInt8Image, path: str | Path) -> Path:
     if not written:
         raise ImageError(f"cannot write image file {file}")
     return file
+
+
+def encode_image_rgb(image: UInt8Image, fmt: ImageFormat = "jpeg") -> bytes:
+    """The bytes of an RGB uint8 H×W×3 array encoded as ``fmt`` (OpenCV's default quality).
+
+    Raises:
+        ImageError: the array is not uint8 RGB, or OpenCV cannot encode it.
+    """
+    array = rgb_image(image, f"an image to encode as {fmt}")
+    ok, encoded = cv2.imencode(
+        ".jpg" if fmt == "jpeg" else ".png", cv2.cvtColor(array, cv2.COLOR_RGB2BGR)
+    )
+    if not ok:
+        raise ImageError(f"OpenCV could not encode a {array.shape} image as {fmt}")
+    return bytes(encoded.tobytes())

@@ -1,4 +1,4 @@
-"""The one ROS 1 message layer: messages ↔ lcfusion's core types, live and in bags.
+"""The one ROS message layer (ROS 1 and 2): messages ↔ core types, live and in bags.
 
 One concern, both directions, so the module is longer than most: every conversion between a
 ROS message and a core type lives here, with one set of names and one set of checks, used by
@@ -25,6 +25,8 @@ with one implementation over rospy's message classes
 (:class:`~lcfusion.adapters.ros.environment.RospyTypes`) and one over a rosbags typestore
 (:class:`~lcfusion.adapters.rosbag.typestore.TypestoreTypes`): rosbags needs numpy arrays and
 every field, rospy lists or bytes; the factory hides that, the conversions do not repeat it.
+The conversions build ROS 1 field names; ``TypestoreTypes(store, ros2=True)`` renames them to
+ROS 2's (no ``header.seq``; CameraInfo's ``k``/``d``/``r``/``p``) for rosbag2 bags.
 
 Frames: scans in the laser frame (REP 103), images RGB (H×W×3 uint8), odometry the planar pose
 (x, y, yaw) of the child frame in the odometry frame, TF edges ``child → parent``.
@@ -40,6 +42,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lcfusion.adapters.formats.image import encode_image_rgb
 from lcfusion.core.tf_tree import normalise_frame
 from lcfusion.core.types import (
     CameraModel,
@@ -414,9 +417,9 @@ def positions_from_msg(msg: RosMessage) -> PositionLabels:
 
 
 def _seconds(value_s: float) -> tuple[int, int]:
-    """``value_s`` as ROS 1 (seconds, nanoseconds), rounded to the nearest nanosecond."""
+    """``value_s`` as ROS (seconds, nanoseconds), rounded to the nearest nanosecond."""
     if not math.isfinite(value_s) or value_s < 0.0:
-        raise RosError(f"ROS 1 stamps must be finite and >= 0 s, got {value_s}")
+        raise RosError(f"ROS stamps must be finite and >= 0 s, got {value_s}")
     sec = math.floor(value_s)
     return int(sec), int(min(round((value_s - sec) * 1e9), 999_999_999))
 
@@ -438,7 +441,7 @@ def scan_to_msg(scan: LaserScan, types: MessageTypes, seq: int = 0) -> RosMessag
     own), here and in every ``*_to_msg`` below.
 
     Raises:
-        RosError: a stamp ROS 1 time cannot hold (negative or not finite).
+        RosError: a stamp ROS time cannot hold (negative or not finite).
     """
     intensities = np.zeros(0) if scan.intensities is None else scan.intensities
     return types.new(
@@ -481,7 +484,7 @@ def image_to_msg(
 
     Raises:
         ImageError: an RGB encoding with another array, or an empty array.
-        RosError: a stamp ROS 1 time cannot hold.
+        RosError: a stamp ROS time cannot hold.
     """
     array: NDArray[Any] = np.asarray(image)
     key = encoding.lower()
@@ -523,19 +526,15 @@ def compressed_image_to_msg(
     or ``png``), or ``bytes`` sent unchanged (to write corrupt payloads in tests).
 
     Raises:
-        ImageError: OpenCV cannot encode the array as ``fmt``.
-        RosError: a stamp ROS 1 time cannot hold.
+        ImageError: ``fmt`` is neither ``jpeg`` nor ``png``, or OpenCV cannot encode the array.
+        RosError: a stamp ROS time cannot hold.
     """
     if isinstance(image, bytes):
         data = np.frombuffer(image, dtype=np.uint8)
+    elif fmt in ("jpeg", "png"):
+        data = np.frombuffer(encode_image_rgb(image, "jpeg" if fmt == "jpeg" else "png"), np.uint8)
     else:
-        import cv2
-
-        extension = ".jpg" if fmt == "jpeg" else f".{fmt}"
-        ok, encoded = cv2.imencode(extension, cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
-        if not ok:
-            raise ImageError(f"OpenCV could not encode a {image.shape} image as {fmt}")
-        data = np.asarray(encoded, dtype=np.uint8).reshape(-1)
+        raise ImageError(f"a CompressedImage is written as jpeg or png, not {fmt!r}")
     return types.new(
         "sensor_msgs/CompressedImage",
         header=_header(types, stamp_s, frame_id, seq),
@@ -550,7 +549,7 @@ def camera_to_msg(
     """A ``sensor_msgs/CameraInfo`` of ``camera`` in ``camera.frame_id`` (R = I, P = [K | 0]).
 
     Raises:
-        RosError: a stamp ROS 1 time cannot hold.
+        RosError: a stamp ROS time cannot hold.
     """
     projection = np.zeros((3, 4))
     projection[:, :3] = camera.K
@@ -591,7 +590,7 @@ def odometry_to_msg(
     covariances).
 
     Raises:
-        RosError: a stamp ROS 1 time cannot hold.
+        RosError: a stamp ROS time cannot hold.
     """
     half = pose.theta_rad / 2.0
     pose_msg = types.new(
@@ -632,7 +631,7 @@ def transform_to_msg(
     child = ``child_to_parent.source`` (the transform maps child points into the parent).
 
     Raises:
-        RosError: a stamp ROS 1 time cannot hold.
+        RosError: a stamp ROS time cannot hold.
     """
     t = child_to_parent.translation_m
     transform = types.new(
@@ -703,7 +702,7 @@ def detections_to_markers(
     frame's markers.
 
     Raises:
-        RosError: a stamp ROS 1 time cannot hold.
+        RosError: a stamp ROS time cannot hold.
     """
     header = _header(types, stamp_s, frame_id, 0)
     markers = [_marker(types, header, _MARKER_DELETEALL)]

@@ -1,4 +1,4 @@
-"""ROS 1 bags through ``rosbags``: streaming reading, topic selection, writing.
+"""ROS 1 and ROS 2 bags through ``rosbags``: streaming reading, topic selection, writing.
 
 Messages become core types (and core types messages) through the one message layer,
 :mod:`lcfusion.adapters.ros.messages`, shared with the live node; its from-message names are
@@ -33,9 +33,10 @@ from lcfusion.adapters.rosbag.labels import (
 )
 from lcfusion.adapters.rosbag.reader import BagMessage, BagReader, TopicSummary, ros1_typestore
 from lcfusion.adapters.rosbag.typestore import TypestoreTypes
-from lcfusion.adapters.rosbag.writer import BagWriter
+from lcfusion.adapters.rosbag.writer import BAG_FORMATS, BagWriter
 
 __all__ = [
+    "BAG_FORMATS",
     "POSE_ARRAY_TYPE",
     "SUPPORTED_ENCODINGS",
     "BagMessage",

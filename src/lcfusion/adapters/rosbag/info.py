@@ -25,7 +25,6 @@ from lcfusion.adapters.rosbag.reader import (
     TF_TYPES,
     BagReader,
     TopicSummary,
-    ros1_type_name,
 )
 from lcfusion.errors import BagError
 
@@ -53,8 +52,8 @@ def _check_override(reader: BagReader, name: str, allowed: tuple[str, ...], what
         raise BagError(f"{what} topic '{name}' is not in {reader.path}; topics: {sorted(by_name)}")
     if by_name[name].msgtype not in allowed:
         raise BagError(
-            f"{what} topic '{name}' has type {ros1_type_name(by_name[name].msgtype)}, expected "
-            f"{' or '.join(ros1_type_name(a) for a in allowed)}"
+            f"{what} topic '{name}' has type {reader.type_name(by_name[name].msgtype)}, expected "
+            f"{' or '.join(reader.type_name(a) for a in allowed)}"
         )
     return name
 
@@ -131,7 +130,7 @@ def bag_info(reader: BagReader, selection: TopicSelection | None = None) -> dict
         rate, mean_rate = _rates(times)
         entry: dict[str, object] = {
             "name": topic.name,
-            "type": ros1_type_name(topic.msgtype),
+            "type": reader.type_name(topic.msgtype),
             "count": topic.count,
             "rate_hz": rate,
             "mean_rate_hz": mean_rate,
@@ -142,6 +141,7 @@ def bag_info(reader: BagReader, selection: TopicSelection | None = None) -> dict
         topics.append(entry)
     return {
         "path": str(reader.path),
+        "format": reader.format,
         "topics": topics,
         "start": reader.start_s,
         "end": reader.end_s,

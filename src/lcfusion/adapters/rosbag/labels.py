@@ -38,7 +38,6 @@ from lcfusion.adapters.rosbag.reader import (
     BagMessage,
     BagReader,
     TopicSummary,
-    ros1_type_name,
 )
 from lcfusion.core.types import FloatArray, LaserScan
 from lcfusion.errors import BagError
@@ -112,8 +111,8 @@ def _topic(reader: BagReader, name: str, msgtype: str, what: str) -> TopicSummar
     found = by_name[name]
     if found.msgtype != msgtype:
         raise BagError(
-            f"{what} topic '{name}' of {reader.path} has type {ros1_type_name(found.msgtype)}, "
-            f"expected {ros1_type_name(msgtype)}"
+            f"{what} topic '{name}' of {reader.path} has type {reader.type_name(found.msgtype)}, "
+            f"expected {reader.type_name(msgtype)}"
         )
     return found
 
@@ -138,7 +137,7 @@ def select_eval_topics(
     else:
         chosen = sorted(reader.topics_of_type(SCAN_TYPE), key=lambda t: t.name)
     if not chosen:
-        present = [f"{t.name} ({ros1_type_name(t.msgtype)})" for t in reader.topics()]
+        present = [f"{t.name} ({reader.type_name(t.msgtype)})" for t in reader.topics()]
         raise BagError(f"{reader.path} has no sensor_msgs/LaserScan topic; topics: {present}")
     if labels_topic is None:
         return EvalTopics(tuple(t.name for t in chosen))

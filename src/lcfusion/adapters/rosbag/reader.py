@@ -1,11 +1,15 @@
-"""Streaming reader of ROS 1 bags through ``rosbags`` (no ROS installation needed).
+"""Streaming reader of ROS 1 and ROS 2 bags through ``rosbags`` (no ROS installation needed).
 
-:class:`BagReader` opens a bag with ``rosbags.highlevel.AnyReader`` and, when the bag's
-embedded message definitions are too old for it (2010-era bags such as CCNY's
-``demo_indexfixed.bag``), falls back to ``rosbags.rosbag1.Reader`` with the ROS 1 Noetic
-typestore. Messages are yielded one at a time, undecoded until asked, so memory does not grow
-with the bag. Every failure of ``rosbags`` becomes a :class:`~lcfusion.errors.BagError` naming
-the file and what was wrong.
+:class:`BagReader` opens a ROS 1 ``.bag`` file, a rosbag2 folder (SQLite ``.db3`` or MCAP
+storage), that folder's ``metadata.yaml``, or a single ``.mcap``/``.db3`` file with
+``rosbags.highlevel.AnyReader``. ROS 2 messages without embedded definitions decode with the
+ROS 2 Humble typestore. When a ROS 1 bag's embedded message definitions are too old for
+rosbags (2010-era bags such as CCNY's ``demo_indexfixed.bag``), it falls back to
+``rosbags.rosbag1.Reader`` with the ROS 1 Noetic typestore. Messages are yielded one at a
+time, undecoded until asked, so memory does not grow with the bag. Every failure of
+``rosbags`` becomes a :class:`~lcfusion.errors.BagError` naming the path and what was wrong.
+Message types keep rosbags' spelling (``sensor_msgs/msg/LaserScan``) for both ROS versions;
+:meth:`BagReader.type_name` gives the spelling of the bag's own ROS version for messages.
 """
 
 from __future__ import annotations
@@ -20,12 +24,14 @@ from typing import Any
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Reader, ReaderError
+from rosbags.rosbag2 import Reader as Rosbag2Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from lcfusion.errors import BagError
 
 __all__ = [
+    "BAG_PATH_HELP",
     "CAMERA_INFO_TYPE",
     "COMPRESSED_IMAGE_TYPE",
     "IMAGE_TYPE",
@@ -35,6 +41,7 @@ __all__ = [
     "BagMessage",
     "BagReader",
     "TopicSummary",
+    "resolve_bag_path",
     "ros1_type_name",
     "ros1_typestore",
 ]
@@ -47,6 +54,10 @@ ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
 
 _TF_MSGDEF = "geometry_msgs/TransformStamped[] transforms"
+#: What a bag path may name, for messages and ``--help``.
+BAG_PATH_HELP = "a ROS 1 .bag file, a rosbag2 folder, its metadata.yaml, or a .mcap/.db3 file"
+_ROS1_MAGIC = b"#ROSBAG V2.0\n"
+_ROS2_STORAGE = {".mcap": "ros2-mcap", ".db3": "ros2-sqlite"}
 
 
 def ros1_typestore() -> Typestore:
@@ -94,18 +105,68 @@ class BagMessage:
         return self._reader.deserialize(self.raw, self.msgtype, self.topic)
 
 
-class BagReader:
-    """An open ROS 1 bag. Use as a context manager, or call :meth:`close`.
+def _rosbag2_storage(folder: Path) -> str:
+    """``ros2-mcap`` or ``ros2-sqlite``: the storage of a rosbag2 folder, from its files."""
+    for suffix, storage in _ROS2_STORAGE.items():
+        if any(folder.glob(f"*{suffix}")):
+            return storage
+    raise BagError(f"rosbag2 folder {folder} holds no .mcap or .db3 storage file")
 
-    Raises :class:`~lcfusion.errors.BagError` when the file is missing, truncated, not a
-    ROS 1 (v2.0) bag, or has an index ``rosbags`` cannot read.
+
+def resolve_bag_path(path: str | Path) -> tuple[Path, str]:
+    """The path rosbags opens for ``path``, and the bag's format.
+
+    The format is ``ros1``, ``ros2-sqlite`` or ``ros2-mcap``. ``metadata.yaml`` stands for
+    its folder; a folder must hold a ``metadata.yaml``.
+
+    Raises:
+        BagError: nothing at ``path``, or a folder that is not a rosbag2 bag.
+    """
+    given = Path(path)
+    if not given.exists():
+        raise BagError(f"bag not found: {given} (expected {BAG_PATH_HELP})")
+    if given.is_file() and given.name == "metadata.yaml":
+        given = given.parent
+    if given.is_dir():
+        if not (given / "metadata.yaml").is_file():
+            raise BagError(f"{given} is a folder without metadata.yaml, so not a rosbag2 bag")
+        return given, _rosbag2_storage(given)
+    return given, _ROS2_STORAGE.get(given.suffix.lower(), "ros1")
+
+
+def _any_reader(path: Path, ros2: bool) -> AnyReader:
+    """rosbags' AnyReader for a bag whose ROS version is already known.
+
+    AnyReader guesses the version from the suffix (``.bag``: ROS 1, anything else: ROS 2), so
+    it would take a rosbag2 folder named ``run.bag`` for ROS 1: the folder's ``metadata.yaml``
+    decides instead. A ROS 1 bag must end in ``.bag`` (AnyReader opens any other name as
+    rosbag2 storage).
+    """
+    if ros2:
+        reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        if not reader.is2:
+            reader.is2, reader.readers = True, [Rosbag2Reader(path)]
+        return reader
+    if path.suffix != ".bag":
+        raise BagError(f"{path} is a ROS 1 bag without the .bag suffix rosbags needs: rename it")
+    return AnyReader([path])
+
+
+class BagReader:
+    """An open ROS 1 or ROS 2 bag. Use as a context manager, or call :meth:`close`.
+
+    Attributes:
+        path: what rosbags opened (a ``metadata.yaml`` is replaced by its folder).
+        format: ``ros1``, ``ros2-sqlite`` or ``ros2-mcap``.
+        fallback: the ROS 1 reader with the Noetic typestore is in use (old definitions).
+
+    Raises :class:`~lcfusion.errors.BagError` when the path is missing, truncated, not a
+    ROS 1 (v2.0) bag or rosbag2 storage, or has an index ``rosbags`` cannot read.
     """
 
     def __init__(self, path: str | Path) -> None:
         """Open the bag at ``path`` and read its index (not its messages)."""
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise BagError(f"bag file not found: {self.path}")
+        self.path, self.format = resolve_bag_path(path)
         self._any: AnyReader | None = None
         self._raw: Reader | None = None
         self._store: Typestore | None = None
@@ -130,13 +191,31 @@ class BagReader:
             )
             raise BagError(f"cannot read bag {self.path}: {detail}{hint}") from err
 
+    @property
+    def ros_version(self) -> int:
+        """1 for a ROS 1 bag, 2 for rosbag2."""
+        return 1 if self.format == "ros1" else 2
+
+    def type_name(self, msgtype: str) -> str:
+        """``msgtype`` as the bag's ROS version spells it (``sensor_msgs/LaserScan`` in ROS 1,
+        ``sensor_msgs/msg/LaserScan`` in ROS 2)."""
+        return ros1_type_name(msgtype) if self.ros_version == 1 else msgtype
+
     def _open(self) -> None:
+        if self.ros_version == 2:
+            reader = _any_reader(self.path, ros2=True)
+            reader.open()
+            self._any = reader
+            return
         with self.path.open("rb") as handle:
             magic = handle.read(13)
-        if magic != b"#ROSBAG V2.0\n":
+        if magic != _ROS1_MAGIC:
             hint = " (ROS 1.2 bags are not supported)" if magic.startswith(b"#ROSRECORD") else ""
-            raise BagError(f"{self.path} is not a ROS 1 v2.0 bag{hint}: starts with {magic!r}")
-        reader = AnyReader([self.path])
+            raise BagError(
+                f"{self.path} is not a ROS 1 v2.0 bag{hint}: starts with {magic!r} (expected "
+                f"{BAG_PATH_HELP})"
+            )
+        reader = _any_reader(self.path, ros2=False)
         try:
             reader.open()
         except AnyReaderError as err:
@@ -272,6 +351,6 @@ class BagReader:
             raise
         except Exception as err:  # rosbags raises assorted errors for short or bad buffers
             raise BagError(
-                f"cannot decode a {ros1_type_name(msgtype)} message on {topic} "
+                f"cannot decode a {self.type_name(msgtype)} message on {topic} "
                 f"({len(raw)} bytes): {err or type(err).__name__}"
             ) from err

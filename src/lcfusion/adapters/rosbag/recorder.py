@@ -1,10 +1,11 @@
-"""Recording sensor frames into a ROS 1 bag (what ``lcfusion record-sim`` writes).
+"""Recording sensor frames into a ROS 1 or ROS 2 bag (what ``lcfusion record-sim`` writes).
 
 :class:`FrameBagRecorder` writes each :class:`~lcfusion.core.frames.SensorFrame` as the
 messages a robot would have recorded: ``/scan``; with a pose, ``/odom`` and the odom →
 base_link edge on ``/tf``; with an image, ``/camera/image_raw`` (rgb8) and
 ``/camera/camera_info`` of the frame's camera. The fixed sensor mounts go once onto
-``/tf_static`` when the recorder opens.
+``/tf_static`` when the recorder opens. The bag is a ROS 1 ``.bag`` file or a rosbag2 folder
+(SQLite or MCAP storage), one of :data:`~lcfusion.adapters.rosbag.writer.BAG_FORMATS`.
 """
 
 from __future__ import annotations
@@ -20,16 +21,18 @@ __all__ = ["FrameBagRecorder"]
 
 
 class FrameBagRecorder:
-    """Writes every frame into a new ROS 1 bag.
+    """Writes every frame into a new ROS 1 or ROS 2 bag.
 
     Args:
-        path: the bag to create (it must not exist).
+        path: the bag to create (it must not exist): the ``.bag`` file for ``ros1``, the
+            rosbag2 folder for ``ros2-sqlite`` and ``ros2-mcap``.
         static_transforms: the fixed mounts (child → parent, e.g. laser → base_link), written
             on ``/tf_static`` at time 0.
         base_frame: the robot's frame, the child of ``odom`` on ``/tf``.
+        format: one of :data:`~lcfusion.adapters.rosbag.writer.BAG_FORMATS`.
 
     Raises:
-        BagError: the bag exists or cannot be created.
+        BagError: an unknown ``format``, or the bag exists or cannot be created.
     """
 
     def __init__(
@@ -37,8 +40,9 @@ class FrameBagRecorder:
         path: Path,
         static_transforms: Sequence[Transform3D] = (),
         base_frame: str = "base_link",
+        format: str = "ros1",
     ) -> None:
-        self._writer = BagWriter(path)
+        self._writer = BagWriter(path, format)
         self._base_frame = base_frame
         for transform in static_transforms:
             self._writer.write_transform(transform, 0.0, static=True)
@@ -60,5 +64,5 @@ class FrameBagRecorder:
                 writer.write_camera_info(frame.camera, frame.image_stamp_s)
 
     def close(self) -> None:
-        """Write the bag's index and close it."""
+        """Complete the bag (its index, or ``metadata.yaml`` for ROS 2) and close it."""
         self._writer.close()

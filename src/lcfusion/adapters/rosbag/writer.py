@@ -1,23 +1,43 @@
-"""Writing ROS 1 bags from lcfusion's core types with ``rosbags.rosbag1.Writer``.
+"""Writing ROS 1 or ROS 2 bags from lcfusion's core types with ``rosbags``.
 
-The bags are standard ROS 1 (v2.0) bags with the Noetic message definitions embedded, so
-``rosbag``, ``rqt_bag`` and :class:`~lcfusion.adapters.rosbag.reader.BagReader` read them.
+:data:`BAG_FORMATS` names what :class:`BagWriter` writes:
+
+* ``ros1``: a ROS 1 (v2.0) ``.bag`` file (``rosbags.rosbag1.Writer``) with the Noetic message
+  definitions embedded, read by ``rosbag``, ``rqt_bag`` and
+  :class:`~lcfusion.adapters.rosbag.reader.BagReader`;
+* ``ros2-sqlite`` / ``ros2-mcap``: a rosbag2 folder (``rosbags.rosbag2.Writer``, metadata
+  version 9) holding ``metadata.yaml`` and one ``<folder>.db3`` (SQLite) or ``<folder>.mcap``
+  file, CDR-serialised with the ROS 2 Humble message definitions embedded; ``/tf_static`` is
+  offered transient-local ("latched") as tf2's static broadcaster does.
+
 Messages are built by the one message layer (:mod:`lcfusion.adapters.ros.messages`) over the
-Noetic typestore. Each ``write_*`` method takes the header stamp in seconds; the log (record)
-time defaults to the stamp and can be set apart with ``log_time_s`` (to write out-of-order
-recordings). Header sequence numbers count per topic from 0.
+typestore of the format (:class:`~lcfusion.adapters.rosbag.typestore.TypestoreTypes` renames
+the few ROS 1 fields ROS 2 spells differently). Each ``write_*`` method takes the header stamp
+in seconds; the log (record) time defaults to the stamp and can be set apart with
+``log_time_s`` (to write out-of-order recordings). ROS 1 header sequence numbers count per
+topic from 0 (ROS 2 headers have none).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.interfaces import Connection
-from rosbags.rosbag1 import Writer, WriterError
+from rosbags import rosbag1, rosbag2
+from rosbags.interfaces import (
+    Connection,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.typesys import Stores, get_typestore
 
 from lcfusion.adapters.ros.messages import (
     camera_to_msg,
@@ -41,28 +61,66 @@ from lcfusion.adapters.rosbag.typestore import TypestoreTypes
 from lcfusion.core.types import CameraModel, LaserScan, Pose2D, Transform3D, Twist
 from lcfusion.errors import BagError
 
-__all__ = ["BagWriter"]
+__all__ = ["BAG_FORMATS", "BagWriter"]
+
+#: The bag formats :class:`BagWriter` writes: a ROS 1 ``.bag`` file, or a rosbag2 folder with
+#: SQLite or MCAP storage.
+BAG_FORMATS: tuple[str, ...] = ("ros1", "ros2-sqlite", "ros2-mcap")
+_ROS2_STORAGE = {"ros2-sqlite": StoragePlugin.SQLITE3, "ros2-mcap": StoragePlugin.MCAP}
+#: rosbags writes rosbag2 metadata versions 8 and 9 only; 9 is the newest.
+_ROS2_VERSION: Literal[9] = 9
+_NO_DURATION = QosTime(0, 0)  # rmw's "default" duration: no deadline, lifespan or lease
+#: What tf2_ros' static broadcaster offers: keep last 1, reliable, transient local, so that
+#: ``ros2 bag play`` serves the static transforms to subscribers that join late.
+_LATCHED_QOS = Qos(
+    history=QosHistory.KEEP_LAST,
+    depth=1,
+    reliability=QosReliability.RELIABLE,
+    durability=QosDurability.TRANSIENT_LOCAL,
+    deadline=_NO_DURATION,
+    lifespan=_NO_DURATION,
+    liveliness=QosLiveliness.AUTOMATIC,
+    liveliness_lease_duration=_NO_DURATION,
+    avoid_ros_namespace_conventions=False,
+)
+_LATCHED_TOPICS = frozenset({"/tf_static"})
 
 
 class BagWriter:
-    """Writes a ROS 1 bag; use as a context manager (the bag is complete after :meth:`close`).
+    """Writes a ROS 1 or ROS 2 bag; use as a context manager (the bag is complete after
+    :meth:`close`).
 
-    Raises :class:`~lcfusion.errors.BagError` when the file exists or cannot be created; the
-    ``write_*`` methods raise :class:`~lcfusion.errors.RosError` for a stamp ROS 1 time cannot
-    hold (negative or not finite) and :class:`~lcfusion.errors.ImageError` for an image the
-    encoding cannot take.
+    Raises :class:`~lcfusion.errors.BagError` for a ``format`` not in :data:`BAG_FORMATS` and
+    when the path exists or cannot be created; the ``write_*`` methods raise
+    :class:`~lcfusion.errors.RosError` for a stamp a ROS time cannot hold (negative or not
+    finite) and :class:`~lcfusion.errors.ImageError` for an image the encoding cannot take.
     """
 
-    def __init__(self, path: str | Path) -> None:
-        """Create the bag at ``path`` (which must not exist yet)."""
+    def __init__(self, path: str | Path, format: str = "ros1") -> None:
+        """Create the bag at ``path`` (which must not exist yet): the ``.bag`` file for
+        ``ros1``, the rosbag2 folder for ``ros2-sqlite`` and ``ros2-mcap``."""
+        if format not in BAG_FORMATS:
+            raise BagError(
+                f"unknown bag format '{format}' for {path}, expected one of "
+                f"{', '.join(BAG_FORMATS)}"
+            )
         self.path = Path(path)
-        self._store = ros1_typestore()
-        self.message_types = TypestoreTypes(self._store)
+        self.format = format
+        ros2 = format in _ROS2_STORAGE
+        self._store = get_typestore(Stores.ROS2_HUMBLE) if ros2 else ros1_typestore()
+        self.message_types = TypestoreTypes(self._store, ros2=ros2)
+        self._writer: rosbag1.Writer | rosbag2.Writer
         try:
-            self._writer = Writer(self.path)
+            if ros2:
+                self._writer = rosbag2.Writer(
+                    self.path, version=_ROS2_VERSION, storage_plugin=_ROS2_STORAGE[format]
+                )
+            else:
+                self._writer = rosbag1.Writer(self.path)
             self._writer.open()
-        except (WriterError, OSError) as err:
+        except (rosbag1.WriterError, rosbag2.WriterError, OSError) as err:
             raise BagError(f"cannot create bag {self.path}: {err}") from err
+        self._open = True
         self._connections: dict[tuple[str, str], Connection] = {}
         self._seq: dict[str, int] = {}
 
@@ -76,12 +134,13 @@ class BagWriter:
         exc: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
-        """Close the bag, writing its index."""
+        """Close the bag (:meth:`close`), complete even when the block raised."""
         self.close()
 
     def close(self) -> None:
-        """Write the index and close the file (idempotent)."""
-        if self._writer.bio is not None:
+        """Write the index (ROS 1) or ``metadata.yaml`` (ROS 2) and close (idempotent)."""
+        if self._open:
+            self._open = False
             self._writer.close()
 
     def _next_seq(self, topic: str) -> int:
@@ -91,14 +150,25 @@ class BagWriter:
 
     def write_message(self, topic: str, msgtype: str, message: Any, log_time_s: float) -> None:
         """Serialise any message of ``msgtype`` (rosbags spelling, ``sensor_msgs/msg/Image``),
-        built with :attr:`message_types`."""
+        built with :attr:`message_types`, logged at ``log_time_s`` (seconds)."""
         key = (topic, msgtype)
         if key not in self._connections:
-            self._connections[key] = self._writer.add_connection(
-                topic, msgtype, typestore=self._store
-            )
-        data = self._store.serialize_ros1(message, msgtype)
+            self._connections[key] = self._add_connection(topic, msgtype)
+        if isinstance(self._writer, rosbag2.Writer):
+            data = self._store.serialize_cdr(message, msgtype)
+        else:
+            data = self._store.serialize_ros1(message, msgtype)
         self._writer.write(self._connections[key], round(log_time_s * 1e9), data)
+
+    def _add_connection(self, topic: str, msgtype: str) -> Connection:
+        """A connection embedding the definition of ``msgtype`` (latched QoS for ``/tf_static``
+        on ROS 2)."""
+        if isinstance(self._writer, rosbag2.Writer):
+            qos = (_LATCHED_QOS,) if topic in _LATCHED_TOPICS else ()
+            return self._writer.add_connection(
+                topic, msgtype, typestore=self._store, offered_qos_profiles=qos
+            )
+        return self._writer.add_connection(topic, msgtype, typestore=self._store)
 
     def write_scan(
         self, scan: LaserScan, topic: str = "/scan", log_time_s: float | None = None

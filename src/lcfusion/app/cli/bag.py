@@ -1,4 +1,4 @@
-"""``lcfusion bag-info`` and ``lcfusion detect-bag``: ROS 1 bags in, detections out."""
+"""``lcfusion bag-info`` and ``lcfusion detect-bag``: ROS 1 and ROS 2 bags in, detections out."""
 
 from __future__ import annotations
 
@@ -17,23 +17,27 @@ def register(subparsers: Any) -> None:
     """Add ``bag-info`` and ``detect-bag`` to the ``lcfusion`` parser."""
     info = subparsers.add_parser(
         "bag-info",
-        help="topics, types, counts, rates and time span of a ROS 1 bag",
-        description="Describe a ROS 1 bag and say which topics lcfusion would use.",
+        help="topics, types, counts, rates and time span of a ROS 1 or ROS 2 bag",
+        description="Describe a ROS 1 or ROS 2 bag and say which topics lcfusion would use.",
     )
-    info.add_argument("bag", type=Path, help="the .bag file")
+    info.add_argument(
+        "bag", type=Path, help="ROS 1 .bag, rosbag2 folder, metadata.yaml or .mcap file"
+    )
     info.add_argument("--json", action="store_true", help="print one JSON object")
     info.set_defaults(handler=bag_info_command)
 
     detect = subparsers.add_parser(
         "detect-bag",
-        help="run the detector over a ROS 1 bag (streaming)",
+        help="run the detector over a ROS 1 or ROS 2 bag (streaming)",
         description=(
             "Pair scans with images by stamp, run the detector on each pair (or cluster every "
             "scan with --no-camera / a bag without images) and write detections.jsonl, "
             "annotated frames and summary.json to --out."
         ),
     )
-    detect.add_argument("bag", type=Path, help="the .bag file")
+    detect.add_argument(
+        "bag", type=Path, help="ROS 1 .bag, rosbag2 folder, metadata.yaml or .mcap file"
+    )
     detect.add_argument("--out", type=Path, default=Path("out/detect-bag"), help="output folder")
     detect.add_argument("--every", type=int, default=1, help="process every N-th pair/scan")
     detect.add_argument("--start", type=float, help="seconds after the bag's start to begin")
@@ -61,6 +65,12 @@ def register(subparsers: Any) -> None:
     detect.add_argument("--no-frames", action="store_true", help="do not write PNG frames")
     detect.add_argument(
         "--video", type=float, metavar="FPS", help="also write the frames as an MP4 at FPS"
+    )
+    detect.add_argument(
+        "--mcap",
+        type=Path,
+        metavar="FILE",
+        help="also write scans, images and results as an MCAP file for Foxglove",
     )
     detect.add_argument("--resume", action="store_true", help="continue a run in --out")
     detect.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -114,6 +124,7 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         resume=args.resume,
         write_frames=not args.no_frames,
         video_fps=args.video,
+        mcap_path=args.mcap,
         sync=SyncConfig(
             slop_s=args.slop, offset_s=args.offset, max_delay_s=DEFAULT_SYNC.max_delay_s
         ),

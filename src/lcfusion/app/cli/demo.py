@@ -3,7 +3,7 @@
 ``demo`` runs a scenario's mission in the MuJoCo simulator with the real classifier and writes
 a report folder (see :mod:`lcfusion.app.demo`); its exit code is 0 when every check of the
 report passed, 1 otherwise. ``record-sim`` runs the same mission and records its sensors as a
-ROS 1 bag. ``--list`` prints the bundled scenarios.
+ROS 1 or ROS 2 bag. ``--list`` prints the bundled scenarios.
 """
 
 from __future__ import annotations
@@ -60,12 +60,18 @@ def register(subparsers: Any) -> None:
         help="no live window (the default where no display or GUI backend exists)",
     )
     demo.add_argument("--no-video", action="store_true", help="do not write camera.mp4")
+    demo.add_argument(
+        "--mcap",
+        type=Path,
+        metavar="FILE",
+        help="also write the camera frames and results as an MCAP file for Foxglove",
+    )
     demo.add_argument("--list", action="store_true", help="list the bundled scenarios and exit")
     demo.set_defaults(handler=demo_command)
 
     record = subparsers.add_parser(
         "record-sim",
-        help="record a simulated mission's sensors as a ROS 1 bag",
+        help="record a simulated mission's sensors as a ROS 1 or ROS 2 bag",
         description=(
             "Run a scenario's mission like `lcfusion demo` and record /scan, "
             "/camera/image_raw, /camera/camera_info, /odom, /tf and /tf_static into a bag; "
@@ -73,7 +79,18 @@ def register(subparsers: Any) -> None:
         ),
     )
     _add_common(record)
-    record.add_argument("--out", type=Path, required=True, help="the bag to write (run.bag)")
+    record.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="the bag to write: a file for ros1 (run.bag), a folder for ros2-* (run)",
+    )
+    record.add_argument(
+        "--format",
+        choices=("ros1", "ros2-sqlite", "ros2-mcap"),
+        default="ros1",
+        help="ROS 1 bag, or rosbag2 with SQLite or MCAP storage (ros1)",
+    )
     record.add_argument("--report", type=Path, help="also write the demo report here")
     record.set_defaults(handler=record_sim_command)
 
@@ -120,6 +137,7 @@ def demo_command(args: argparse.Namespace) -> int:
         model=args.model,
         threads=args.threads,
         video=not args.no_video,
+        mcap_path=args.mcap,
         progress=not args.quiet,
         parallel=args.parallel,
     )
@@ -144,6 +162,7 @@ def record_sim_command(args: argparse.Namespace) -> int:
         model=args.model,
         threads=args.threads,
         bag_path=args.out,
+        bag_format=args.format,
         progress=not args.quiet,
         parallel=args.parallel,
     )

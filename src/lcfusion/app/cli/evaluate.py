@@ -71,20 +71,27 @@ def register(subparsers: Any) -> None:
     )
     sim.add_argument("--out", type=Path, default=Path("out/eval"), help="output folder")
     sim.add_argument("--gallery", type=int, default=8, help="worst frames kept per preset (8)")
+    sim.add_argument(
+        "--mcap",
+        action="store_true",
+        help="also write scenes/<scene>/detections_<preset>.mcap for Foxglove",
+    )
     sim.add_argument("--json", action="store_true", help="print the headline figures as JSON")
     sim.add_argument("--quiet", action="store_true", help="no progress lines")
     sim.set_defaults(handler=eval_sim_command)
 
     bag = groups.add_parser(
         "bag",
-        help="score laser clusters against labelled positions in a ROS 1 bag",
+        help="score laser clusters against labelled positions in a ROS 1 or ROS 2 bag",
         description=(
             "Cluster every scan and match the clusters' centroids one-to-one to labelled "
             "positions (a PoseArray per scan, paired by order) within --radius; without "
             "--labels, count clusters per scan on every LaserScan topic."
         ),
     )
-    bag.add_argument("bag", type=Path, help="the .bag file")
+    bag.add_argument(
+        "bag", type=Path, help="ROS 1 .bag, rosbag2 folder, metadata.yaml or .mcap file"
+    )
     bag.add_argument("--labels", metavar="TOPIC", help="PoseArray topic of labelled positions")
     bag.add_argument("--scan-topic", help="LaserScan topic (default: the bag's only one)")
     bag.add_argument("--radius", type=float, default=0.15, help="match radius, metres (0.15)")
@@ -141,6 +148,7 @@ def eval_sim_command(args: argparse.Namespace) -> int:
         objects=args.objects,
         out_dir=args.out,
         gallery_size=args.gallery,
+        mcap=args.mcap,
     )
     result = evaluate_sim(options, progress=_progress(args.quiet or args.json))
     if not (args.quiet or args.json):

@@ -11,7 +11,9 @@ Files written into the output folder while running: ``detections.jsonl`` (one
 :class:`~lcfusion.core.frames.FrameRecord` per processed camera frame, with the odometry pose
 when it was taken), ``stops/stop_NN_<label>.png`` (the annotated image captured at each stop),
 ``clusters/stop_NN.png`` (the top-down cluster view of that scan) and ``camera.mp4`` (every
-camera frame with the projected scan, boxes and a caption).
+camera frame with the projected scan, boxes and a caption). With ``DemoOptions.mcap_path``
+every processed camera frame also goes, with that captioned picture, to a
+:class:`~lcfusion.core.ports.ResultRecorder` (the MCAP file for Foxglove).
 
 One concern, running a scenario's mission and recording it, so the module is longer than
 most.
@@ -41,7 +43,7 @@ from lcfusion.app.mission import InterestConfig, MissionConfig, MissionResult, r
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.navigation import ControllerConfig, GoalConfig, TrajectorySample
-from lcfusion.core.ports import Clock, DetectionSink, RobotBase, SensorSource
+from lcfusion.core.ports import Clock, DetectionSink, ResultRecorder, RobotBase, SensorSource
 from lcfusion.core.proposals import ProposalConfig
 from lcfusion.core.types import Detection, Pose2D, UInt8Image
 
@@ -73,7 +75,12 @@ class DemoOptions:
         model: classifier name or ``.onnx`` path (ignored when a classifier is given).
         threads: classifier inference threads (``None``: the backend's default).
         video: write ``camera.mp4``.
-        bag_path: also record the sensors into this ROS 1 bag.
+        bag_path: also record the sensors into this bag (a file for ROS 1, a folder for
+            rosbag2).
+        bag_format: the bag's format, one of ``lcfusion.adapters.rosbag.BAG_FORMATS``
+            (``ros1``, ``ros2-sqlite``, ``ros2-mcap``).
+        mcap_path: also write every processed camera frame's inputs and results into this
+            MCAP file for Foxglove.
         progress: show a progress bar on stderr.
         parallel: run the detector on a worker thread, beside the simulation; the mission
             then gets each camera frame's detections one camera period late.
@@ -86,6 +93,8 @@ class DemoOptions:
     threads: int | None = 1
     video: bool = True
     bag_path: Path | None = None
+    bag_format: str = "ros1"
+    mcap_path: Path | None = None
     progress: bool = True
     parallel: bool = False
 
@@ -172,6 +181,8 @@ class DemoParts:
         video: receives every captioned camera frame, or ``None``.
         bag: records every frame read, or ``None``.
         out_dir: where stop captures go, or ``None`` for none.
+        recorder: receives every processed camera frame with its record and captioned
+            picture, or ``None``.
     """
 
     scenario: Scenario
@@ -181,6 +192,7 @@ class DemoParts:
     video: VideoWriter | None = None
     bag: FrameRecorder | None = None
     out_dir: Path | None = None
+    recorder: ResultRecorder | None = None
 
 
 @dataclass(frozen=True)
@@ -220,6 +232,7 @@ class _CameraFrame:
     submitted: bool = False
     done: bool = False
     result: FrameResult | None = None
+    record: FrameRecord | None = None
 
 
 class SimRecorder:
@@ -305,9 +318,9 @@ class SimRecorder:
             if frame.pose is not None:
                 position = world_xy(self.scenario, frame.pose, detection)
                 self.run.seen.append(SeenDetection(detection, position))
+        entry.record = FrameRecord(result, image_stamp_s=frame.image_stamp_s, pose=frame.pose)
         if self.parts.sink is not None:
-            record = FrameRecord(result, image_stamp_s=frame.image_stamp_s, pose=frame.pose)
-            self.parts.sink.write(record)
+            self.parts.sink.write(entry.record)
         return result
 
     # -- the mission's capture callback and step observer --------------------------------------
@@ -356,7 +369,8 @@ class SimRecorder:
             entry = self._queue.popleft()
             for key in [k for k, e in self._source_of.items() if e is entry]:
                 del self._source_of[key]
-            if self.parts.video is None and self.on_frame is None:
+            recorder = self.parts.recorder
+            if self.parts.video is None and self.on_frame is None and recorder is None:
                 continue
             image = self._overlay(entry.frame)
             if entry.result is not None and entry.result.detections:
@@ -373,6 +387,8 @@ class SimRecorder:
                 self.parts.video.write(image)
             if self.on_frame is not None:
                 self.on_frame(image)
+            if recorder is not None and entry.record is not None:
+                recorder.write(entry.frame, entry.record, image)
 
     def close(self) -> None:
         """Collect the last result, write the remaining video frames, close every recording."""
@@ -385,7 +401,7 @@ class SimRecorder:
         for entry in self._queue:
             entry.done = True
         self._flush()
-        for recording in (self.parts.sink, self.parts.video, self.parts.bag):
+        for recording in (self.parts.sink, self.parts.video, self.parts.bag, self.parts.recorder):
             if recording is not None:
                 recording.close()
 
