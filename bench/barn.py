@@ -3,7 +3,7 @@
 Usage::
 
     python bench/barn.py [--worlds 0-299] [--json] [--out out/barn] [--plots 0,1,299]
-                         [--workers 2] [--max-speed 1.0]
+                         [--workers 2] [--ray-address ADDR] [--max-speed 1.0]
 
 Each world runs in lcfusion's 2D kinematic simulator (Jackal-sized disc of radius 0.33 m,
 270° laser with 0.5° beams and 10 m range; see ``lcfusion.adapters.sim.barn``), once per
@@ -13,7 +13,10 @@ Prints a table, writes ``episodes.csv`` (one row per world and controller) and t
 plots of a few worlds to ``--out``, and with
 ``--json`` prints
 ``{"thesis": {"success", "collisions", "timeouts", "metric"}, "lcfusion": {...}, "worlds": N}``
-as its last line.
+as its last line. The worlds are independent tasks on lcfusion's worker pool
+(:func:`lcfusion.app.bootstrap.worker_pool`): Ray actors for ``--workers`` > 1 (a local
+instance, or the cluster of ``--ray-address``), this process for one; the figures do not
+depend on the number of workers.
 """
 
 from __future__ import annotations
@@ -22,7 +25,6 @@ import argparse
 import json
 import sys
 import time
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +38,7 @@ from lcfusion.adapters.sim.barn import (
 )
 from lcfusion.adapters.sim.maps import world2d_map
 from lcfusion.app.barn import BarnEpisode, run_barn_episode
+from lcfusion.app.bootstrap import worker_pool
 
 DATA_DIR = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "barn"
 CONTROLLERS = ("thesis", "lcfusion")
@@ -53,7 +56,11 @@ def parse_worlds(text: str) -> list[int]:
     return sorted(indices)
 
 
-def _run_world(task: tuple[Path, int, float, bool]) -> dict[str, BarnEpisode]:
+def _no_state() -> None:
+    """A BARN worker needs no state of its own: each task loads its world."""
+
+
+def _run_world(_state: None, task: tuple[Path, int, float, bool]) -> dict[str, BarnEpisode]:
     data_dir, index, max_speed, record = task
     worlds = BarnWorlds(data_dir)
     configs = barn_controllers(max_speed)
@@ -78,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print the JSON summary last")
     parser.add_argument("--out", type=Path, default=Path("out/barn"), help="plot folder")
     parser.add_argument("--plots", default="0,1,299", help="worlds whose paths are plotted")
-    parser.add_argument("--workers", type=int, default=2, help="worker processes")
+    parser.add_argument("--workers", type=int, default=2, help="Ray workers (1: this process)")
+    parser.add_argument("--ray-address", help="join a Ray cluster (auto, HOST:PORT, ray://...)")
     parser.add_argument("--max-speed", type=float, default=1.0, help="speed cap, m/s")
     parser.add_argument("--data", type=Path, default=DATA_DIR, help="BARN data folder")
     args = parser.parse_args(argv)
@@ -88,12 +96,17 @@ def main(argv: list[str] | None = None) -> int:
     BarnWorlds(args.data)  # fail early, in this process, when the data is missing
     tasks = [(args.data, i, args.max_speed, i in plotted) for i in worlds]
     start = time.perf_counter()
-    if args.workers > 1 and len(tasks) > 1:
-        with get_context("spawn").Pool(args.workers) as pool:
-            results = pool.map(_run_world, tasks, chunksize=4)
-    else:
-        results = [_run_world(task) for task in tasks]
+    pool = worker_pool(_no_state, _run_world, args.workers, args.ray_address)
+    try:
+        outcomes = pool.run(tasks)
+    finally:
+        pool.close()
     wall = time.perf_counter() - start
+    failed = [f"world {tasks[o.index][1]}: {o.error}" for o in outcomes if not o.ok]
+    if failed:
+        print(f"error: {len(failed)} worlds failed: {'; '.join(failed)}", file=sys.stderr)
+        return 2
+    results = [o.value for o in outcomes if o.value is not None]
 
     summary: dict[str, Any] = {name: summarise([r[name] for r in results]) for name in CONTROLLERS}
     summary["worlds"] = len(worlds)

@@ -22,6 +22,7 @@ HEAVY = (
     "mujoco",
     "numba",
     "mcap",
+    "ray",
 )
 
 
@@ -130,6 +131,10 @@ def test_only_the_ros_adapter_imports_rospy_and_the_ros_packages() -> None:
 def test_only_the_foxglove_adapter_imports_mcap() -> None:
     assert "adapters/foxglove/mcap_results.py" in _importers(("mcap",))
     assert {n for n in _importers(("mcap",)) if not n.startswith("adapters/foxglove/")} == set()
+
+
+def test_only_the_ray_adapter_imports_ray() -> None:
+    assert _importers(("ray",)) == {"adapters/ray_cluster/pool.py"}
 
 
 def test_only_the_render_package_imports_matplotlib() -> None:

@@ -33,6 +33,7 @@ __all__ = [
     "SyncError",
     "TransformError",
     "VotingError",
+    "WorkerError",
     "describe_validation_error",
 ]
 
@@ -115,6 +116,10 @@ class RosError(LcfusionError):
 
 class EvaluationError(LcfusionError):
     """Ground truth or an evaluation's inputs are invalid."""
+
+
+class WorkerError(LcfusionError):
+    """A pool of workers cannot start (no Ray, an unreachable cluster) or lost its workers."""
 
 
 def describe_validation_error(err: ValidationError) -> str:

@@ -83,3 +83,19 @@ def test_bench_script_prints_the_json_contract_last(shared_data: Path, tmp_path:
         assert set(summary[name]) == {"success", "collisions", "timeouts", "metric"}
         assert 0.0 <= summary[name]["success"] <= 1.0
     assert (tmp_path / "barn_world_090.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_bench_script_episodes_do_not_depend_on_the_number_of_workers(
+    shared_data: Path, tmp_path: Path
+) -> None:
+    pytest.importorskip("ray", reason="more than one worker needs Ray")
+    tables = []
+    for workers in ("1", "2"):
+        out = tmp_path / workers
+        command = [sys.executable, str(REPO / "bench" / "barn.py"), "--worlds", "90-93"]
+        command += ["--workers", workers, "--plots", "", "--out", str(out)]
+        subprocess.run(command, capture_output=True, text=True, check=True, timeout=180)
+        tables.append((out / "episodes.csv").read_text(encoding="utf-8"))
+    assert tables[0] == tables[1]
+    assert len(tables[0].splitlines()) == 1 + 4 * 2  # header, 4 worlds × 2 controllers

@@ -32,7 +32,8 @@ from lcfusion.app.config import (
     load_node_config,
 )
 from lcfusion.app.pipeline import DetectionPipeline, LocalisationDetector
-from lcfusion.core.ports import Classifier, FrameDetector, ResultRecorder
+from lcfusion.core.batch import ResultT, StateT, TaskOutcome, TaskT
+from lcfusion.core.ports import Classifier, FrameDetector, ResultRecorder, WorkerPool
 from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import CameraModel, Extrinsic, Pose2D, Transform3D, UInt8Image
 from lcfusion.errors import ConfigError
@@ -46,12 +47,21 @@ if TYPE_CHECKING:
     from lcfusion.adapters.sim.oracle import OracleDetector
     from lcfusion.adapters.sim.scenario import Scenario
     from lcfusion.adapters.sim.world2d_spec import World2DSpec
+    from lcfusion.app.bag_batch import BagResult, BagTask
     from lcfusion.app.bag_eval import BagEvalResult
     from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, DetectorFactory
     from lcfusion.app.demo import DemoOptions, DemoResult
-    from lcfusion.app.evaluation import EvalResult, EvalSimOptions
+    from lcfusion.app.evaluation import (
+        EvalResult,
+        EvalSimOptions,
+        Preset,
+        PresetSettings,
+        SceneRecorder,
+        SceneScore,
+    )
     from lcfusion.app.ros_node import LivePorts
     from lcfusion.core.clustering import ClusteringConfig
+    from lcfusion.core.detection_metrics import MatchConfig
     from lcfusion.core.navigation.trajectory import TrajectorySample
 
 __all__ = [
@@ -217,6 +227,38 @@ def _calibration_key(camera: CameraModel, extrinsic: Extrinsic) -> tuple[object,
     )
 
 
+# --- batch work ------------------------------------------------------------------------------
+
+
+def worker_pool(
+    setup: Callable[[], StateT],
+    work: Callable[[StateT, TaskT], ResultT],
+    workers: int = 1,
+    address: str | None = None,
+) -> WorkerPool[TaskT, ResultT]:
+    """The pool that runs a batch: in this process for one worker and no cluster address,
+    else on Ray (:class:`~lcfusion.adapters.ray_cluster.RayWorkerPool`: a local instance for
+    the pool, or the cluster at ``address``).
+
+    ``setup`` builds each worker's state once (a classifier); ``work`` runs one task with it.
+    Both must be picklable for Ray (module-level functions, or partials of them).
+
+    Raises:
+        ConfigError: ``workers`` < 1.
+        WorkerError: more than one worker (or an address) without Ray installed, or a
+            cluster that cannot be joined.
+    """
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    if workers == 1 and address is None:
+        from lcfusion.app.batch import SerialPool
+
+        return SerialPool(setup, work)
+    from lcfusion.adapters.ray_cluster import RayWorkerPool
+
+    return RayWorkerPool(setup, work, workers, address)
+
+
 # --- bag runs ---------------------------------------------------------------------------------
 
 
@@ -350,6 +392,67 @@ def detect_bag(
                 recorder=recorder,
             )
         return bag_run.run_bag(parts, options, progress)
+
+
+def _bag_worker_state(model: ModelConfig | None) -> Classifier | None:
+    """A bag worker's state: the classifier, built once (``None`` for localisation only)."""
+    return None if model is None else build_classifier(model)
+
+
+def _run_bag_task(classifier: Classifier | None, task: BagTask) -> BagResult:
+    """Run one bag of a batch into its folder (or find it complete, with ``--resume``)."""
+    from lcfusion.adapters.rosbag.info import select_topics
+    from lcfusion.adapters.rosbag.reader import BagReader
+    from lcfusion.app.bag_batch import BagResult, count_lines, is_complete
+    from lcfusion.app.bag_run import DETECTIONS_FILE
+
+    folder = Path(task.options.out_dir)
+    skipped = task.options.resume and is_complete(folder)
+    status = "complete"
+    if not skipped:
+        status = detect_bag(task.bag, task.options, task.config, classifier=classifier).status
+    with BagReader(task.bag) as reader:
+        scan = select_topics(reader, task.options.scan_topic).scan
+        scans = 0 if scan is None else reader.count([scan])
+    return BagResult(
+        str(task.bag), str(folder), status, scans, count_lines(folder / DETECTIONS_FILE), skipped
+    )
+
+
+def detect_bags(
+    bags: Sequence[Path],
+    options: BagRunOptions,
+    config: DetectorConfig | None = None,
+    workers: int = 1,
+    address: str | None = None,
+    progress: bool = False,
+) -> tuple[list[BagTask], list[TaskOutcome[BagResult]], float]:
+    """Run ``detect-bag`` over many bags (:mod:`lcfusion.app.bag_batch`): one task per bag,
+    on :func:`worker_pool` (``workers`` Ray actors, or this process for one).
+
+    Each bag's output goes into ``options.out_dir / <bag name>`` as a run of that bag alone
+    writes it; each worker builds the classifier of ``config`` once. Returns the tasks, their
+    outcomes (in task order; a bag that failed twice carries its error) and the wall time, s.
+
+    Raises:
+        ConfigError: a path that names no bag, two bags with one output name, bad options.
+        WorkerError: more than one worker without Ray, or a cluster that cannot be joined.
+    """
+    from tqdm import tqdm
+
+    from lcfusion.app.bag_batch import bag_tasks, expand_bags
+
+    config = config if config is not None else DetectorConfig()
+    tasks = bag_tasks(expand_bags(bags), options, config)
+    start = time.perf_counter()
+    setup = functools.partial(_bag_worker_state, None if options.no_camera else config.model)
+    pool: WorkerPool[BagTask, BagResult] = worker_pool(setup, _run_bag_task, workers, address)
+    with tqdm(total=len(tasks), unit="bag", disable=not progress, dynamic_ncols=True) as bar:
+        try:
+            outcomes = pool.run(tasks, on_done=lambda _outcome: bar.update(1))
+        finally:
+            pool.close()
+    return tasks, outcomes, time.perf_counter() - start
 
 
 def evaluate_bag(
@@ -782,28 +885,35 @@ def _scenario_path(scenario: Scenario) -> tuple[str, Scenario, tuple[Pose2D, ...
 def evaluate_sim(
     options: EvalSimOptions,
     classifier: Classifier | None = None,
-    progress: Callable[[str, int], None] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> EvalResult:
     """Run ``lcfusion eval sim``: scenes, presets, scoring and the report.
 
-    Builds the scenes (generated, then the scenario files), one classifier per distinct model
-    (or ``classifier`` for every preset), one fresh pipeline per preset and scene, and the
-    scene files (``scenes/<name>/ground_truth.jsonl``, ``detections_<preset>.jsonl``,
-    ``scenario.yaml``), then runs :func:`lcfusion.app.evaluation.run_evaluation` and writes
-    the report (:func:`lcfusion.app.eval_report.write_eval_report`) into ``options.out_dir``.
+    Builds the scene plans (generated, then the scenario files) and writes each scene's
+    ``scenario.yaml``, then evaluates every scene as one task on ``options.workers`` workers
+    (:func:`worker_pool`: this process for one, Ray workers for more or with
+    ``options.ray_address``). Each worker builds one classifier per distinct model once (or
+    uses ``classifier`` for every preset: with Ray it is pickled to every worker), and for
+    each of its scenes one fresh pipeline per preset and the scene files
+    (``scenes/<name>/ground_truth.jsonl``, ``detections_<preset>.jsonl``, with ``mcap`` the
+    ``.mcap`` files). :func:`lcfusion.app.evaluation.run_scene_tasks` merges the scenes in
+    order, so the figures do not depend on the workers; the report
+    (:func:`lcfusion.app.eval_report.write_eval_report`) goes into ``options.out_dir``.
+    ``progress`` is called with (scene name, scenes done, scenes in all) as each scene ends.
 
     Raises:
         ConfigError: a settings file is invalid, or the options are.
         ScenarioError: a scenario file or the photo catalogue is invalid.
         SimulationError: MuJoCo or its renderer is unavailable.
         ClassifierError: a classifier cannot be built.
+        WorkerError: more than one worker without Ray, or a Ray cluster that cannot be joined.
+        EvaluationError: a scene failed (after its retry); the others' files are written.
     """
-    from lcfusion.adapters.formats.eval_files import SceneFiles, clear_previous_evaluation
+    from lcfusion.adapters.formats.eval_files import clear_previous_evaluation
     from lcfusion.adapters.sim.scene_generator import dump_scenario
     from lcfusion.adapters.sim.simulator import import_mujoco
-    from lcfusion.adapters.sim.truth_frames import truth_frames
     from lcfusion.app.eval_report import write_eval_report
-    from lcfusion.app.evaluation import Preset, SceneFrames, run_evaluation
+    from lcfusion.app.evaluation import PresetSettings, run_scene_tasks
     from lcfusion.core.detection_metrics import MatchConfig
 
     if options.n_generated < 0:
@@ -812,63 +922,98 @@ def evaluate_sim(
         raise ConfigError(f"--gallery must be >= 0, got {options.gallery_size}")
     if options.mcap and options.out_dir is None:
         raise ConfigError("--mcap needs an output folder (--out)")
-    configs = _preset_configs(options)
+    if options.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {options.workers}")
+    presets = tuple(PresetSettings(name, config) for name, config in _preset_configs(options))
     plans, catalogue = _eval_scenes(options)
     if not plans:
         raise ConfigError("nothing to evaluate: --scenes 0 and no --scenario")
     import_mujoco()  # without MuJoCo, fail before a previous evaluation in --out is cleared
-    classifiers: dict[ModelConfig, Classifier] = {}
-
-    def factory(config: DetectorConfig) -> DetectorFactory:
-        def detector_for(camera: CameraModel, extrinsic: Extrinsic) -> FrameDetector:
-            shared = classifier
-            if shared is None:
-                shared = classifiers.get(config.model)
-                if shared is None:
-                    shared = classifiers[config.model] = build_classifier(config.model)
-            return build_pipeline(camera, extrinsic, config, shared)
-
-        return detector_for
-
-    presets = [Preset(name, config, factory(config)) for name, config in configs]
     out = options.out_dir
     scenes_dir = None if out is None else out / "scenes"
-
-    def recorder_for(name: str) -> SceneFiles:
-        assert scenes_dir is not None
-        folder = scenes_dir / name
-
-        def mcap_for(preset: str) -> ResultRecorder:
-            writer = _mcap_writer(folder / f"detections_{preset}.mcap")
-            assert writer is not None
-            return writer
-
-        return SceneFiles(folder, mcap_for if options.mcap else None)
-
-    if out is not None:
-        clear_previous_evaluation(out)
-    if scenes_dir is not None:
-        for name, _kind, scenario, _poses in plans:
-            (scenes_dir / name).mkdir(parents=True, exist_ok=True)
-            (scenes_dir / name / "scenario.yaml").write_text(
-                dump_scenario(scenario), encoding="utf-8"
-            )
-    scenes = (
-        SceneFrames(name, kind, truth_frames(scenario, poses))
-        for name, kind, scenario, poses in plans
-    )
     match = MatchConfig()
-    result = run_evaluation(
-        scenes,
-        presets,
-        match,
-        recorder_for=None if scenes_dir is None else recorder_for,
-        gallery_size=options.gallery_size,
-        progress=progress,
+    pool = worker_pool(  # without Ray (or its cluster), fail before --out is cleared too
+        functools.partial(_eval_worker_presets, presets, classifier),
+        functools.partial(_eval_scene, scenes_dir, options.mcap, match, options.gallery_size),
+        options.workers,
+        options.ray_address,
     )
+    try:
+        if out is not None:
+            clear_previous_evaluation(out)
+        if scenes_dir is not None:
+            for name, _kind, scenario, _poses in plans:
+                (scenes_dir / name).mkdir(parents=True, exist_ok=True)
+                (scenes_dir / name / "scenario.yaml").write_text(
+                    dump_scenario(scenario), encoding="utf-8"
+                )
+        tasks = {plan[0]: plan for plan in plans}
+        result = run_scene_tasks(tasks, pool, presets, match, options.gallery_size, progress)
+    finally:
+        pool.close()
     if out is not None:
         write_eval_report(out, result, match, options.command(), catalogue)
     return result
+
+
+def _eval_worker_presets(
+    presets: tuple[PresetSettings, ...], classifier: Classifier | None
+) -> tuple[Preset, ...]:
+    """An evaluation worker's state: its presets, one classifier per distinct model built once
+    (or ``classifier`` for all), each preset building a fresh pipeline per scene."""
+    from lcfusion.app.evaluation import Preset
+
+    classifiers: dict[ModelConfig, Classifier] = {}
+    for preset in presets:
+        model = preset.config.model
+        if model not in classifiers:
+            classifiers[model] = classifier if classifier is not None else build_classifier(model)
+    return tuple(
+        Preset(
+            preset.name,
+            preset.config,
+            functools.partial(
+                build_pipeline, config=preset.config, classifier=classifiers[preset.config.model]
+            ),
+        )
+        for preset in presets
+    )
+
+
+def _eval_scene(
+    scenes_dir: Path | None,
+    mcap: bool,
+    match: MatchConfig,
+    gallery_size: int,
+    presets: tuple[Preset, ...],
+    plan: tuple[str, str, Scenario, tuple[Pose2D, ...]],
+) -> SceneScore:
+    """One evaluation task: the scene of ``plan`` rendered, scored by every preset and, with
+    ``scenes_dir``, written into ``scenes_dir/<scene>/`` (with ``mcap``, the ``.mcap`` too)."""
+    from lcfusion.adapters.sim.truth_frames import truth_frames
+    from lcfusion.app.evaluation import SceneFrames, score_scene
+
+    name, kind, scenario, poses = plan
+    recorder_for = None
+    if scenes_dir is not None:
+        recorder_for = functools.partial(_eval_scene_files, scenes_dir, mcap)
+    scene = SceneFrames(name, kind, truth_frames(scenario, poses))
+    return score_scene(scene, presets, match, recorder_for, gallery_size)
+
+
+def _eval_scene_files(scenes_dir: Path, mcap: bool, name: str) -> SceneRecorder:
+    """The files of the scene ``name``: its JSON Lines, and with ``mcap`` one MCAP per preset."""
+    from lcfusion.adapters.formats.eval_files import SceneFiles
+
+    folder = scenes_dir / name
+    return SceneFiles(folder, functools.partial(_eval_mcap, folder) if mcap else None)
+
+
+def _eval_mcap(folder: Path, preset: str) -> ResultRecorder:
+    """A preset's ``detections_<preset>.mcap`` in a scene's folder."""
+    from lcfusion.adapters.foxglove import McapResultWriter
+
+    return McapResultWriter(folder / f"detections_{preset}.mcap")
 
 
 def evaluate_bag_preset(

@@ -3,10 +3,11 @@
 Files, in the output folder:
 
 * ``metrics.json`` — ``{"command", "catalogue", "match", "scenes": [{"name", "kind", "frames"}],
-  "wall_seconds", "presets": {name: {<headline figures>, "per_class": {label: {"precision",
-  "recall", "f1", "objects", "detections"}}, "confusion": {"truth", "predicted", "counts"},
-  "config": <detector settings>}}}`` (figures as in
-  :mod:`lcfusion.core.detection_metrics`; ``null`` where undefined);
+  "wall_seconds", "workers", "presets": {name: {<headline figures>, "per_class": {label:
+  {"precision", "recall", "f1", "objects", "detections"}}, "confusion": {"truth",
+  "predicted", "counts"}, "config": <detector settings>}}}`` (figures as in
+  :mod:`lcfusion.core.detection_metrics`; ``null`` where undefined; ``wall_seconds`` and
+  ``workers`` say how long the scenes took and how many ran at once);
 * ``report.md`` — one line per preset, the per-class figures, the plots and the gallery;
 * ``plots/`` — ``confusion_<preset>.png``, ``iou_histogram.png``, ``distance_error.png``,
   ``class_precision_recall.png``;
@@ -69,6 +70,7 @@ def metrics_document(
         },
         "scenes": [{"name": n, "kind": k, "frames": f} for n, k, f in result.scenes],
         "wall_seconds": result.wall_s,
+        "workers": result.workers,
         "presets": presets,
     }
 
@@ -124,7 +126,9 @@ def report_markdown(
         "",
         f"`{command}` — {len(result.scenes)} scenes ({', '.join(kinds) or 'none'}), "
         f"{frames} camera frames, {first.objects if first else 0} objects that count, "
-        f"{result.wall_s:.1f} s wall." + (f" Photos: {catalogue}." if catalogue else ""),
+        f"{result.wall_s:.1f} s wall on {result.workers} worker"
+        + ("s." if result.workers > 1 else ".")
+        + (f" Photos: {catalogue}." if catalogue else ""),
         "",
         "A detection matches an object when its cluster's centroid lies within "
         f"{match.tolerance_m} m of the object's footprint (one detection per object); an "

@@ -7,6 +7,12 @@ presets are compared on identical images and scans, and a
 Scenes come one at a time and frames are not kept: memory is bounded by one scene's parts,
 the true positives' errors and a small gallery of the worst frames.
 
+A scene is scored on its own (:func:`score_scene`: its scorers and its worst frames, a
+:class:`SceneScore`), and the scenes' scores are merged in scene order
+(:func:`merge_scene_scores`), so an evaluation whose scenes ran on several workers
+(:func:`run_scene_tasks`, any :class:`~lcfusion.core.ports.WorkerPool`) gives exactly the
+figures and gallery of one that ran them one after the other (:func:`run_evaluation`).
+
 Presets (:data:`PRESETS`):
 
 * ``thesis`` — the reference method done plainly: scikit-learn DBSCAN on the thesis
@@ -32,6 +38,7 @@ from typing import Protocol
 from lcfusion.app.bag_run import DetectorFactory
 from lcfusion.app.config import DetectorConfig
 from lcfusion.app.pipeline import PipelineConfig
+from lcfusion.core.batch import TaskOutcome, TaskT
 from lcfusion.core.clustering import ClusteringConfig, SelectionMode
 from lcfusion.core.detection_metrics import (
     DetectionMetrics,
@@ -42,7 +49,7 @@ from lcfusion.core.detection_metrics import (
 )
 from lcfusion.core.frames import FrameRecord, SensorFrame
 from lcfusion.core.ground_truth import FrameTruth, TruthFrame
-from lcfusion.core.ports import FrameDetector
+from lcfusion.core.ports import FrameDetector, WorkerPool
 from lcfusion.core.proposals import ProposalConfig
 from lcfusion.core.types import UInt8Image
 from lcfusion.core.voting import VotingScheme
@@ -53,10 +60,16 @@ __all__ = [
     "EvalResult",
     "EvalSimOptions",
     "GalleryItem",
+    "GalleryRank",
     "Preset",
+    "PresetSettings",
     "SceneFrames",
     "SceneRecorder",
+    "SceneScore",
+    "merge_scene_scores",
     "run_evaluation",
+    "run_scene_tasks",
+    "score_scene",
 ]
 
 #: The named presets: ``thesis`` (the reference method) and ``lcfusion`` (the defaults).
@@ -93,6 +106,10 @@ class EvalSimOptions:
         gallery_size: worst frames kept per preset.
         mcap: also write each scene's frames and each preset's results as
             ``scenes/<scene>/detections_<preset>.mcap`` for Foxglove (needs ``out_dir``).
+        workers: how many scenes are evaluated at once (1: in this process; more: on Ray
+            workers). The figures do not depend on it.
+        ray_address: a Ray cluster to run the workers on (``auto``, ``HOST:PORT``,
+            ``ray://HOST:PORT``), or ``None`` for a local Ray instance when ``workers`` > 1.
     """
 
     scenes: int | None = None
@@ -105,6 +122,8 @@ class EvalSimOptions:
     out_dir: Path | None = None
     gallery_size: int = 8
     mcap: bool = False
+    workers: int = 1
+    ray_address: str | None = None
 
     @property
     def n_generated(self) -> int:
@@ -114,7 +133,11 @@ class EvalSimOptions:
         return 0 if self.scenarios else 20
 
     def command(self) -> str:
-        """The ``lcfusion eval sim`` command line that runs these options."""
+        """The ``lcfusion eval sim`` command line that reproduces these options' figures.
+
+        ``--workers`` and ``--ray-address`` are left out: they change where the scenes run and
+        how long it takes, not what the report says.
+        """
         parts = ["lcfusion", "eval", "sim", "--scenes", str(self.n_generated)]
         parts += ["--seed", str(self.seed)]
         for scenario in self.scenarios:
@@ -133,18 +156,28 @@ class EvalSimOptions:
 
 
 @dataclass(frozen=True)
-class Preset:
-    """A named detector under evaluation.
+class PresetSettings:
+    """A named detector's settings: what a report says of a preset, and what a worker needs to
+    build it.
 
     Attributes:
         name: how tables and files name it.
         config: its settings (written into ``metrics.json``).
-        detector_for: builds a fresh detector for a camera and extrinsic (one per scene, so no
-            state crosses scenes).
     """
 
     name: str
     config: DetectorConfig
+
+
+@dataclass(frozen=True)
+class Preset(PresetSettings):
+    """A named detector under evaluation.
+
+    Attributes:
+        detector_for: builds a fresh detector for a camera and extrinsic (one per scene, so no
+            state crosses scenes).
+    """
+
     detector_for: DetectorFactory
 
 
@@ -194,6 +227,11 @@ class GalleryItem:
     caption: str
 
 
+#: How bad a gallery frame is: (badness, visible pixels, −scene position, −offer position in
+#: its scene). Greater is worse; ties go to the earlier scene, then the earlier frame.
+GalleryRank = tuple[float, int, int, int]
+
+
 @dataclass(frozen=True)
 class EvalResult:
     """What an evaluation found.
@@ -203,7 +241,9 @@ class EvalResult:
         matched: every true positive per preset (for plots).
         gallery: the worst frames per preset, worst first.
         scenes: (name, kind, frames) of every scene evaluated.
-        wall_s: wall-clock seconds of the whole run.
+        wall_s: wall-clock seconds of the scenes' evaluation.
+        presets: the presets' names and settings, in preset order.
+        workers: how many scenes were evaluated at once.
     """
 
     metrics: dict[str, DetectionMetrics]
@@ -211,7 +251,8 @@ class EvalResult:
     gallery: dict[str, tuple[GalleryItem, ...]]
     scenes: tuple[tuple[str, str, int], ...]
     wall_s: float
-    presets: tuple[Preset, ...] = field(default=())
+    presets: tuple[PresetSettings, ...] = field(default=())
+    workers: int = 1
 
     def headline(self) -> dict[str, dict[str, float | int | None]]:
         """``{preset: {figure: value}}``: the ``--json`` line's ``presets`` entry."""
@@ -242,32 +283,29 @@ def _worst_item(preset: str, score: FrameScore) -> tuple[float, int, str, str]:
 class _Gallery:
     """The ``size`` worst frames of one preset, one per object (images copied only if kept).
 
-    Ranked by badness, then by the object's visible pixels; earlier frames win ties. An
-    object already shown is replaced only by a worse frame of the same object.
+    Ranked by :data:`GalleryRank`. An object already shown is replaced only by a worse frame
+    of the same object. What it keeps is the ``size`` objects of greatest rank, each with its
+    worst frame, whatever order the frames come in: a kept object's rank only grows and the
+    weakest kept rank only grows, so an object once dropped returns only with a worse frame.
+    So galleries of scenes merge into the gallery of all of them (:func:`merge_scene_scores`).
     """
 
     def __init__(self, preset: str, size: int) -> None:
         self._preset = preset
         self._size = size
-        self._kept: dict[tuple[str, str], tuple[tuple[float, int, int], GalleryItem]] = {}
-        self._counter = itertools.count()
+        self._kept: dict[tuple[str, str], tuple[GalleryRank, GalleryItem]] = {}
+        self._offers = itertools.count()
 
-    def offer(self, truth: FrameTruth, score: FrameScore, image: UInt8Image | None) -> None:
-        if self._size == 0 or image is None:
-            return
+    def offer(self, truth: FrameTruth, score: FrameScore, image: UInt8Image) -> None:
+        """Keep the frame ``truth`` describes if its worst object ranks among the worst
+        (frames offered in time order; their scene position is 0)."""
         badness, pixels, object_id, caption = _worst_item(self._preset, score)
-        if badness <= 0.0:
+        if badness <= 0.0 or self._size == 0:
             return
-        rank = (badness, pixels, -next(self._counter))
+        rank = (badness, pixels, 0, -next(self._offers))
         key = (truth.scene, object_id)
-        previous = self._kept.get(key)
-        if previous is not None and rank <= previous[0]:
+        if not self.wants(key, rank):
             return
-        if previous is None and len(self._kept) == self._size:
-            weakest = min(self._kept, key=lambda k: self._kept[k][0])
-            if rank <= self._kept[weakest][0]:
-                return
-            del self._kept[weakest]
         truth_box = next((o.box_xyxy for o in truth.objects if o.object_id == object_id), None)
         chosen = next((m.chosen_box for m in score.matched if m.object_id == object_id), None)
         item = GalleryItem(
@@ -281,11 +319,171 @@ class _Gallery:
             chosen,
             caption,
         )
+        self.keep(key, rank, item)
+
+    def wants(self, key: tuple[str, str], rank: GalleryRank) -> bool:
+        """Whether a frame of the object ``key`` (scene, object id) with ``rank`` is kept."""
+        if self._size == 0:
+            return False
+        previous = self._kept.get(key)
+        if previous is not None:
+            return rank > previous[0]
+        return len(self._kept) < self._size or rank > min(r for r, _ in self._kept.values())
+
+    def keep(self, key: tuple[str, str], rank: GalleryRank, item: GalleryItem) -> None:
+        """Keep ``item`` as the frame of ``key`` (once :meth:`wants` said so), dropping the
+        weakest object if the gallery is full."""
+        if key not in self._kept and len(self._kept) == self._size:
+            weakest = min(self._kept, key=lambda k: self._kept[k][0])
+            del self._kept[weakest]
         self._kept[key] = (rank, item)
 
-    def items(self) -> tuple[GalleryItem, ...]:
-        ranked = sorted(self._kept.values(), key=lambda entry: entry[0], reverse=True)
-        return tuple(item for _, item in ranked)
+    def entries(self) -> tuple[tuple[GalleryRank, GalleryItem], ...]:
+        """The kept frames with their ranks, worst first."""
+        return tuple(sorted(self._kept.values(), key=lambda entry: entry[0], reverse=True))
+
+
+@dataclass(frozen=True)
+class SceneScore:
+    """One scene's share of an evaluation: what a worker hands back (picklable).
+
+    Attributes:
+        name / kind / frames: the scene, how it was made and its camera frames.
+        scorers: per preset (in preset order), the scorer of this scene's frames alone.
+        gallery: per preset, this scene's worst frames with their ranks (scene position 0),
+            worst first.
+    """
+
+    name: str
+    kind: str
+    frames: int
+    scorers: dict[str, DetectionScorer]
+    gallery: dict[str, tuple[tuple[GalleryRank, GalleryItem], ...]]
+
+
+def _check_presets(presets: Sequence[PresetSettings]) -> None:
+    if not presets:
+        raise EvaluationError("an evaluation needs at least one preset")
+    names = [p.name for p in presets]
+    if len(set(names)) != len(names):
+        raise EvaluationError(f"preset names must be unique, got {names}")
+
+
+def score_scene(
+    scene: SceneFrames,
+    presets: Sequence[Preset],
+    match: MatchConfig | None = None,
+    recorder_for: Callable[[str], SceneRecorder] | None = None,
+    gallery_size: int = 8,
+    progress: Callable[[str, int], None] | None = None,
+) -> SceneScore:
+    """Score every preset on every frame of one scene: the one implementation of scoring.
+
+    Args:
+        scene: the scene, a one-pass stream of frames with ground truth.
+        presets: the detectors to compare (each gets a fresh detector for the scene).
+        match: matching settings (default :class:`MatchConfig`).
+        recorder_for: opens the scene's files by its name (ground truth, records; closed when
+            the scene ends, also on error), or ``None``.
+        gallery_size: worst frames kept per preset.
+        progress: called with (scene name, frames so far) after each frame.
+
+    Raises:
+        EvaluationError: a frame without image, camera or extrinsic.
+    """
+    recorder = recorder_for(scene.name) if recorder_for is not None else None
+    scorers = {p.name: DetectionScorer(match) for p in presets}
+    galleries = {p.name: _Gallery(p.name, gallery_size) for p in presets}
+    detectors: dict[str, FrameDetector] = {}
+    count = 0
+    try:
+        for index, item in enumerate(scene.frames):
+            frame = item.frame
+            if frame.image is None or frame.camera is None or frame.extrinsic is None:
+                msg = (
+                    f"scene {scene.name!r}, frame {index} at {frame.stamp_s} s: an "
+                    "evaluation frame needs an image, a camera model and an extrinsic"
+                )
+                raise EvaluationError(msg)
+            if recorder is not None:
+                recorder.truth(item.truth)
+            for preset in presets:
+                detector = detectors.get(preset.name)
+                if detector is None:
+                    detector = preset.detector_for(frame.camera, frame.extrinsic)
+                    detectors[preset.name] = detector
+                result = detector(frame)
+                score = scorers[preset.name].add(item.truth, result, item.period_s)
+                galleries[preset.name].offer(item.truth, score, frame.image)
+                if recorder is not None:
+                    record = FrameRecord(
+                        result, index=index, image_stamp_s=frame.image_stamp_s, pose=frame.pose
+                    )
+                    recorder.detections(preset.name, frame, record)
+            count = index + 1
+            if progress is not None:
+                progress(scene.name, count)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    return SceneScore(
+        scene.name,
+        scene.kind,
+        count,
+        scorers,
+        {name: gallery.entries() for name, gallery in galleries.items()},
+    )
+
+
+def merge_scene_scores(
+    scores: Sequence[SceneScore],
+    presets: Sequence[PresetSettings],
+    match: MatchConfig | None = None,
+    gallery_size: int = 8,
+    wall_s: float = 0.0,
+    workers: int = 1,
+) -> EvalResult:
+    """The evaluation of ``scores``' scenes, in the order given (the scenes' order).
+
+    Each preset's scorers are merged (:meth:`DetectionScorer.merge`) and its galleries
+    re-ranked with each scene's position, so the result is the one of scoring the scenes one
+    after the other with one scorer and one gallery per preset.
+
+    Args:
+        scores: one per scene (scored with ``presets`` and ``match``).
+        presets: the presets, in table order.
+        match: matching settings (default :class:`MatchConfig`).
+        gallery_size: worst frames kept per preset.
+        wall_s: wall-clock seconds the scenes took, for the report.
+        workers: how many scenes were evaluated at once, for the report.
+
+    Raises:
+        EvaluationError: no preset, repeated preset names, or a score without a preset.
+    """
+    _check_presets(presets)
+    scorers = {p.name: DetectionScorer(match) for p in presets}
+    galleries = {p.name: _Gallery(p.name, gallery_size) for p in presets}
+    for position, scene in enumerate(scores):
+        for name, scorer in scorers.items():
+            if name not in scene.scorers:
+                raise EvaluationError(f"scene {scene.name!r} has no score of preset {name!r}")
+            scorer.merge(scene.scorers[name])
+            for (badness, pixels, _, offer), item in scene.gallery[name]:
+                key, rank = (item.scene, item.object_id), (badness, pixels, -position, offer)
+                if galleries[name].wants(key, rank):
+                    galleries[name].keep(key, rank, item)
+    return EvalResult(
+        metrics={name: scorer.summary() for name, scorer in scorers.items()},
+        matched={name: scorer.matched for name, scorer in scorers.items()},
+        gallery={
+            name: tuple(item for _, item in gallery.entries())
+            for name, gallery in galleries.items()
+        },
+        scenes=tuple((scene.name, scene.kind, scene.frames) for scene in scores),
+        wall_s=wall_s,
+        presets=tuple(presets),
+        workers=workers,
+    )
 
 
 def run_evaluation(
@@ -296,10 +494,11 @@ def run_evaluation(
     gallery_size: int = 8,
     progress: Callable[[str, int], None] | None = None,
 ) -> EvalResult:
-    """Score every preset on every frame of every scene.
+    """Score every preset on every frame of every scene, in this process, scene by scene.
 
     Args:
-        scenes: the scenes, each a one-pass stream of frames with ground truth.
+        scenes: the scenes, each a one-pass stream of frames with ground truth (unique
+            names).
         presets: the detectors to compare (at least one; names unique).
         match: matching settings (default :class:`MatchConfig`).
         recorder_for: opens the files of a scene by name (ground truth, records), or ``None``.
@@ -310,55 +509,67 @@ def run_evaluation(
         EvaluationError: no preset, repeated preset names, or a frame without image,
             camera or extrinsic.
     """
-    if not presets:
-        raise EvaluationError("an evaluation needs at least one preset")
-    names = [p.name for p in presets]
-    if len(set(names)) != len(names):
-        raise EvaluationError(f"preset names must be unique, got {names}")
+    _check_presets(presets)
     start = time.perf_counter()
-    scorers = {p.name: DetectionScorer(match) for p in presets}
-    galleries = {p.name: _Gallery(p.name, gallery_size) for p in presets}
-    done: list[tuple[str, str, int]] = []
-    for scene in scenes:
-        recorder = recorder_for(scene.name) if recorder_for is not None else None
-        detectors: dict[str, FrameDetector] = {}
-        count = 0
-        try:
-            for index, item in enumerate(scene.frames):
-                frame = item.frame
-                if frame.image is None or frame.camera is None or frame.extrinsic is None:
-                    msg = (
-                        f"scene {scene.name!r}, frame {index} at {frame.stamp_s} s: an "
-                        "evaluation frame needs an image, a camera model and an extrinsic"
-                    )
-                    raise EvaluationError(msg)
-                if recorder is not None:
-                    recorder.truth(item.truth)
-                for preset in presets:
-                    detector = detectors.get(preset.name)
-                    if detector is None:
-                        detector = preset.detector_for(frame.camera, frame.extrinsic)
-                        detectors[preset.name] = detector
-                    result = detector(frame)
-                    score = scorers[preset.name].add(item.truth, result, item.period_s)
-                    galleries[preset.name].offer(item.truth, score, frame.image)
-                    if recorder is not None:
-                        record = FrameRecord(
-                            result, index=index, image_stamp_s=frame.image_stamp_s, pose=frame.pose
-                        )
-                        recorder.detections(preset.name, frame, record)
-                count = index + 1
-                if progress is not None:
-                    progress(scene.name, count)
-        finally:
-            if recorder is not None:
-                recorder.close()
-        done.append((scene.name, scene.kind, count))
-    return EvalResult(
-        metrics={name: scorer.summary() for name, scorer in scorers.items()},
-        matched={name: scorer.matched for name, scorer in scorers.items()},
-        gallery={name: gallery.items() for name, gallery in galleries.items()},
-        scenes=tuple(done),
-        wall_s=time.perf_counter() - start,
-        presets=tuple(presets),
+    scores = [
+        score_scene(scene, presets, match, recorder_for, gallery_size, progress) for scene in scenes
+    ]
+    return merge_scene_scores(
+        scores, presets, match, gallery_size, wall_s=time.perf_counter() - start
     )
+
+
+def _one_line(error: str) -> str:
+    return " ".join(error.split())
+
+
+def run_scene_tasks(
+    tasks: Mapping[str, TaskT],
+    pool: WorkerPool[TaskT, SceneScore],
+    presets: Sequence[PresetSettings],
+    match: MatchConfig | None = None,
+    gallery_size: int = 8,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> EvalResult:
+    """Evaluate scenes as independent tasks on ``pool``; the result of :func:`run_evaluation`.
+
+    Each task is one scene that ``pool``'s workers score with :func:`score_scene` (and whose
+    files they write); the scores are merged in the order of ``tasks``, whatever order the
+    scenes finish in, so figures and gallery do not depend on the pool.
+
+    Args:
+        tasks: scene name → the task that evaluates it, in scene order.
+        pool: runs the tasks (its workers scored with ``presets``, ``match`` and
+            ``gallery_size``).
+        presets: the presets, in table order.
+        match: matching settings (default :class:`MatchConfig`).
+        gallery_size: worst frames kept per preset.
+        progress: called with (scene name, scenes done, scenes in all) as each scene ends.
+
+    Raises:
+        EvaluationError: no preset, repeated preset names, or a scene that failed (after its
+            retry): raised once every task has ended, naming each failed scene and its error;
+            the other scenes' files are complete.
+    """
+    _check_presets(presets)
+    names = list(tasks)
+    done = 0
+
+    def ended(outcome: TaskOutcome[SceneScore]) -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(names[outcome.index], done, len(names))
+
+    start = time.perf_counter()
+    outcomes = pool.run(list(tasks.values()), on_done=ended)
+    wall_s = time.perf_counter() - start
+    failed = [f"{names[o.index]!r}: {_one_line(o.error)}" for o in outcomes if o.error is not None]
+    if failed:
+        msg = (
+            f"{len(failed)} of {len(names)} scenes failed (the others' files are written, "
+            f"no report): {'; '.join(failed)}"
+        )
+        raise EvaluationError(msg)
+    scores = [o.value for o in outcomes if o.value is not None]
+    return merge_scene_scores(scores, presets, match, gallery_size, wall_s, pool.workers)

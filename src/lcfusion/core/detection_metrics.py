@@ -295,7 +295,8 @@ class DetectionScorer:
 
     Feed every frame with :meth:`add` (scenes one after another, their frames in time order);
     :meth:`summary` gives the totals at any point. Memory grows with the number of true
-    positives (their errors are kept for medians and plots), not with the images.
+    positives (their errors are kept for medians and plots), not with the images. Scorers of
+    different scenes (e.g. scored on different workers) combine with :meth:`merge`.
     """
 
     def __init__(self, config: MatchConfig | None = None) -> None:
@@ -309,6 +310,7 @@ class DetectionScorer:
         self._counted_objects: set[tuple[str, str]] = set()
         self._object_frames = 0
         self._visible_s: dict[tuple[str, str], float] = defaultdict(float)
+        self._first_label: dict[tuple[str, str], str] = {}
         self._last_label: dict[tuple[str, str], str] = {}
         self._changes = 0
         self._confusion: Counter[tuple[str, str]] = Counter()
@@ -410,8 +412,49 @@ class DetectionScorer:
         previous = self._last_label.get(key)
         if previous is not None and previous != det.label:
             self._changes += 1
+        self._first_label.setdefault(key, det.label)
         self._last_label[key] = det.label
         return match
+
+    def merge(self, other: DetectionScorer) -> None:
+        """Add every frame ``other`` scored, as if :meth:`add` had been given them after this
+        scorer's frames.
+
+        The result is exactly that of one scorer fed this scorer's frames, then ``other``'s
+        (same counts, same true positives in the same order, so the same medians and means to
+        the last bit) when the two scored different scenes — an evaluation's scenes have unique
+        names. An object both saw (a scene name in both) continues: a label change between
+        this scorer's last label of it and ``other``'s first counts, and its visible time is
+        the sum of both (equal to the frame-by-frame sum up to rounding).
+
+        Raises:
+            EvaluationError: the two scorers match with different settings.
+        """
+        if other._config != self._config:
+            msg = f"cannot merge scorers of different settings: {self._config} and {other._config}"
+            raise EvaluationError(msg)
+        self._frames += other._frames
+        self._fp += other._fp
+        self._fp_distractor += other._fp_distractor
+        self._misses += other._misses
+        self._matched.extend(other._matched)
+        self._timings.extend(other._timings)
+        self._counted_objects |= other._counted_objects
+        self._object_frames += other._object_frames
+        for key, seconds in other._visible_s.items():
+            self._visible_s[key] += seconds
+        for key, label in other._first_label.items():
+            previous = self._last_label.get(key)
+            if previous is not None and previous != label:
+                self._changes += 1
+            self._first_label.setdefault(key, label)
+        self._last_label.update(other._last_label)
+        self._changes += other._changes
+        self._confusion.update(other._confusion)
+        self._class_objects.update(other._class_objects)
+        self._class_found.update(other._class_found)
+        self._reported.update(other._reported)
+        self._reported_right.update(other._reported_right)
 
     def summary(self) -> DetectionMetrics:
         """The figures over every frame added so far."""

@@ -7,9 +7,10 @@ adapter and a fake, or two real adapters).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
 
+from lcfusion.core.batch import ResultT, TaskOutcome
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.types import (
     CameraModel,
@@ -33,6 +34,7 @@ __all__ = [
     "ResultRecorder",
     "RobotBase",
     "SensorSource",
+    "WorkerPool",
 ]
 
 
@@ -160,4 +162,37 @@ class ResultRecorder(Protocol):
 
     def close(self) -> None:
         """Finish the recording (it must be complete and readable afterwards); idempotent."""
+        ...
+
+
+#: A pool's task type (only taken in, hence contravariant).
+TaskT_contra = TypeVar("TaskT_contra", contravariant=True)
+
+
+class WorkerPool(Protocol[TaskT_contra, ResultT]):
+    """Runs a batch of independent tasks on its workers, each worker set up once.
+
+    A pool is built with a *setup* (what a worker builds once, e.g. its classifier) and a
+    *work* function (one task, given the worker's state). :class:`~lcfusion.app.batch.SerialPool`
+    runs the tasks in this process; :class:`~lcfusion.adapters.ray_cluster.RayWorkerPool` on
+    Ray actors, locally or on a cluster. A task that raises is run once more and then
+    reported in its outcome; the others go on.
+    """
+
+    @property
+    def workers(self) -> int:
+        """How many tasks run at once."""
+        ...
+
+    def run(
+        self,
+        tasks: Sequence[TaskT_contra],
+        on_done: Callable[[TaskOutcome[ResultT]], None] | None = None,
+    ) -> list[TaskOutcome[ResultT]]:
+        """Run every task; one outcome per task, in task order. ``on_done`` is called as each
+        task ends (in completion order), for progress."""
+        ...
+
+    def close(self) -> None:
+        """Stop the workers and release what the pool started (idempotent)."""
         ...

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import atexit
 import logging
+import os
 import threading
 import weakref
 from collections import Counter
@@ -125,7 +126,8 @@ class OpenVinoClassifier(OnnxFileClassifier):
         path: the ``.onnx`` file.
         spec: name, labels and preprocessing; read from the file's metadata when omitted.
         threads: inference threads (``INFERENCE_NUM_THREADS``, default
-            :data:`~.base.DEFAULT_THREADS`).
+            :data:`~.base.DEFAULT_THREADS`); they are pinned to cores only when there are
+            as many as the machine has cores.
         device: ``"auto"`` or ``"cpu"`` (both the CPU plugin).
         precision: ``"auto"``, ``"f32"`` or ``"bf16"`` (see the module docstring).
         preprocessing: replaces the spec's preprocessing (e.g. another resize policy).
@@ -172,6 +174,10 @@ class OpenVinoClassifier(OnnxFileClassifier):
             "INFERENCE_NUM_THREADS": threads,
             "INFERENCE_PRECISION_HINT": wanted,
             "PERFORMANCE_HINT": "LATENCY",
+            # Pinning binds the threads to the first cores: right for a process that owns
+            # the machine, but classifiers of several worker processes (Ray actors with one
+            # thread each) would all share core 0 and run at a fraction of their speed.
+            "ENABLE_CPU_PINNING": threads >= (os.cpu_count() or 1),
         }
         # At load time: a model OpenVINO cannot run fails here.
         dynamic = self._compile(ov.PartialShape([-1, 3, *self._side]), "any batch size")

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from lcfusion.errors import ConfigError
+from lcfusion.errors import BagError, ConfigError
 
 __all__ = ["bag_info_command", "detect_bag_command", "register"]
 
@@ -36,7 +36,13 @@ def register(subparsers: Any) -> None:
         ),
     )
     detect.add_argument(
-        "bag", type=Path, help="ROS 1 .bag, rosbag2 folder, metadata.yaml or .mcap file"
+        "bag",
+        type=Path,
+        nargs="+",
+        help=(
+            "ROS 1 .bag, rosbag2 folder, metadata.yaml or .mcap file; several, a folder of "
+            "bags or a quoted glob run as a batch, each into OUT/<bag name>/"
+        ),
     )
     detect.add_argument("--out", type=Path, default=Path("out/detect-bag"), help="output folder")
     detect.add_argument("--every", type=int, default=1, help="process every N-th pair/scan")
@@ -73,6 +79,18 @@ def register(subparsers: Any) -> None:
         help="also write scans, images and results as an MCAP file for Foxglove",
     )
     detect.add_argument("--resume", action="store_true", help="continue a run in --out")
+    detect.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="bags processed at once, on Ray (local instance unless --ray-address) (1)",
+    )
+    detect.add_argument(
+        "--ray-address",
+        metavar="ADDR",
+        help="join a Ray cluster: auto, HOST:PORT or ray://HOST:PORT (a batch, on its workers)",
+    )
+    detect.add_argument("--json", action="store_true", help="print a JSON summary last")
     detect.add_argument("--quiet", action="store_true", help="no progress bar")
     detect.set_defaults(handler=detect_bag_command)
 
@@ -134,7 +152,13 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         model={"name": args.model, "device": args.device},
         pipeline={"selection": "all" if args.all else None},
     )
-    summary = detect_bag(args.bag, options, config, progress=not args.quiet)
+    single = len(args.bag) == 1 and args.workers == 1 and args.ray_address is None
+    if not single or _names_many(args.bag[0]):
+        return _detect_bags(args, options, config)
+    summary = detect_bag(args.bag[0], options, config, progress=not args.quiet)
+    if args.json:
+        print(json.dumps(summary.as_dict()))
+        return 0 if summary.status == "complete" else 1
     labels = summary.label_counts
     print(
         f"{summary.status}: {summary.frames_processed} frames ({summary.mode}), "
@@ -145,3 +169,37 @@ def detect_bag_command(args: argparse.Namespace) -> int:
     if summary.status not in ("complete", "truncated"):
         raise ConfigError(f"run ended with status {summary.status}")
     return 0 if summary.status == "complete" else 1
+
+
+def _names_many(path: Path) -> bool:
+    """Whether one command-line path stands for several bags (a glob, a folder of bags)."""
+    import glob
+
+    return glob.has_magic(str(path)) or (path.is_dir() and not (path / "metadata.yaml").exists())
+
+
+def _detect_bags(args: argparse.Namespace, options: Any, config: Any) -> int:
+    """A batch of bags (:func:`lcfusion.app.bootstrap.detect_bags`); exit 0 when every bag
+    was read whole, 2 when a bag failed (after its retry)."""
+    from lcfusion.app.bag_batch import batch_summary
+    from lcfusion.app.bootstrap import detect_bags
+
+    tasks, outcomes, seconds = detect_bags(
+        args.bag, options, config, args.workers, args.ray_address, progress=not args.quiet
+    )
+    summary = batch_summary(tasks, outcomes, args.workers, seconds)
+    bags: list[dict[str, Any]] = summary["bags"]  # type: ignore[assignment]
+    for bag in bags:
+        note = " (complete before, skipped)" if bag["skipped"] else ""
+        print(
+            f"{bag['status']}: {bag['bag']}: {bag['lines']} lines, {bag['scans']} scans"
+            f"{note} -> {bag['out_dir']}"
+        )
+    print(f"{len(bags)} bags, {args.workers} workers, {seconds:.1f} s")
+    if args.json:
+        print(json.dumps(summary))
+    failed = [bag for bag in bags if bag["errors"]]
+    if failed:
+        listed = "; ".join(f"{bag['bag']}: {bag['errors'][-1]}" for bag in failed)
+        raise BagError(f"{len(failed)} of {len(bags)} bags failed: {listed}")
+    return 0 if all(bag["status"] == "complete" for bag in bags) else 1

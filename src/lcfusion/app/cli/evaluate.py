@@ -3,7 +3,8 @@
 ``eval sim`` renders generated scenes (and any scenario YAML) in the simulator, runs every
 preset on the same frames and writes ``report.md``, ``metrics.json``, plots, the worst frames
 and each scene's ``ground_truth.jsonl`` beside its detections into ``--out``; with ``--json``
-the last line of stdout is ``{"presets": {NAME: {...}}}``. ``eval bag`` scores the laser
+the last line of stdout is ``{"presets": {NAME: {...}}}``. ``--workers N`` evaluates N scenes
+at once on Ray workers (the same figures). ``eval bag`` scores the laser
 clusters of a bag against labelled positions; with ``--json`` its last line is
 ``{"recall", "unlabelled_clusters_per_scan", "scans", ...}``.
 """
@@ -76,6 +77,24 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="also write scenes/<scene>/detections_<preset>.mcap for Foxglove",
     )
+    sim.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help=(
+            "scenes evaluated at once (1: in this process; more: on Ray workers, "
+            "pip install 'lcfusion[ray]'); the figures are the same"
+        ),
+    )
+    sim.add_argument(
+        "--ray-address",
+        metavar="ADDR",
+        help=(
+            "Ray cluster for the workers: 'auto' (the one `ray start` made here), HOST:PORT or "
+            "ray://HOST:PORT (default: a local Ray instance started and stopped for the command)"
+        ),
+    )
     sim.add_argument("--json", action="store_true", help="print the headline figures as JSON")
     sim.add_argument("--quiet", action="store_true", help="no progress lines")
     sim.set_defaults(handler=eval_sim_command)
@@ -115,8 +134,9 @@ def _progress(quiet: bool) -> Any:
     if quiet:
         return None
 
-    def report(scene: str, frames: int) -> None:
-        print(f"\r{scene}: {frames} frames", end="", file=sys.stderr, flush=True)
+    def report(scene: str, done: int, total: int) -> None:
+        line = f"scenes {done}/{total} (last: {scene})"
+        print(f"\r{line:<60}", end="", file=sys.stderr, flush=True)
 
     return report
 
@@ -149,6 +169,8 @@ def eval_sim_command(args: argparse.Namespace) -> int:
         out_dir=args.out,
         gallery_size=args.gallery,
         mcap=args.mcap,
+        workers=args.workers,
+        ray_address=args.ray_address,
     )
     result = evaluate_sim(options, progress=_progress(args.quiet or args.json))
     if not (args.quiet or args.json):

@@ -1,0 +1,192 @@
+"""Many bags at once (``lcfusion detect-bag BAG… [--workers N]``): one task per bag.
+
+Each bag is an independent task run by :func:`lcfusion.app.bootstrap.detect_bag` into
+``OUT/<bag name>/``, exactly as a run of that bag alone writes it (``detections.jsonl``,
+``warnings.jsonl``, ``summary.json``, frames), so the outputs do not depend on how many
+workers ran them or in which order they finished. A worker loads the classifier once for all
+its bags. With ``--resume`` a bag whose ``summary.json`` says ``complete`` is skipped and any
+other continues where it stopped. Long bags are not split into time windows: a bag is the
+unit of parallel work (one bag, one worker).
+
+This module holds the pure parts: expanding the command line's paths into bags, naming their
+output folders, the per-bag result and the batch summary (``--json``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import glob
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from lcfusion.app.bag_run import DETECTIONS_FILE, SUMMARY_FILE, BagRunOptions
+from lcfusion.app.config import DetectorConfig
+from lcfusion.core.batch import TaskOutcome
+from lcfusion.errors import ConfigError
+
+__all__ = [
+    "BagResult",
+    "BagTask",
+    "bag_tasks",
+    "batch_summary",
+    "count_lines",
+    "expand_bags",
+    "is_complete",
+]
+
+#: File suffixes of single-file bags found inside a folder of bags.
+_BAG_SUFFIXES = (".bag", ".mcap", ".db3")
+
+
+@dataclass(frozen=True)
+class BagTask:
+    """One bag of a batch and how to run it.
+
+    Attributes:
+        bag: the bag (a ROS 1 file, a rosbag2 folder or storage file).
+        options: the ``detect-bag`` options, ``out_dir`` set to the bag's own folder.
+        config: the detector settings.
+    """
+
+    bag: Path
+    options: BagRunOptions
+    config: DetectorConfig
+
+
+@dataclass(frozen=True)
+class BagResult:
+    """What one bag's run left in its folder.
+
+    Attributes:
+        bag: the bag's path.
+        out_dir: its output folder.
+        status: the run's status (``complete``, ``truncated``, ``interrupted``, ``failed``).
+        scans: LaserScan messages of the selected scan topic in the bag.
+        lines: records in its ``detections.jsonl``.
+        skipped: the bag was complete before this run (``--resume``) and was not run again.
+    """
+
+    bag: str
+    out_dir: str
+    status: str
+    scans: int
+    lines: int
+    skipped: bool = False
+
+
+def _is_bag(path: Path) -> bool:
+    if path.is_dir():
+        return (path / "metadata.yaml").is_file()
+    return path.suffix.lower() in _BAG_SUFFIXES
+
+
+def expand_bags(paths: Sequence[Path]) -> list[Path]:
+    """The bags named by the command line, in the order given.
+
+    A path is a bag (a ROS 1 file, a rosbag2 folder or its storage file), a folder of bags
+    (its ``*.bag``, ``*.mcap``, ``*.db3`` files and rosbag2 folders, sorted by name, not
+    recursing), or a glob pattern (``'runs/*.bag'``, matches sorted). A bag named twice is
+    kept once.
+
+    Raises:
+        ConfigError: a path that is neither, or a folder or pattern with no bag.
+    """
+    found: list[Path] = []
+    for path in paths:
+        text = str(path)
+        if glob.has_magic(text):
+            root = Path(path.anchor) if path.is_absolute() else Path()
+            pattern = str(path.relative_to(root))
+            matches = [m for m in sorted(root.glob(pattern)) if _is_bag(m)]
+            if not matches:
+                raise ConfigError(f"no bag matches {text!r}")
+            found.extend(matches)
+        elif path.is_dir() and not (path / "metadata.yaml").is_file():
+            inside = sorted(p for p in path.iterdir() if _is_bag(p))
+            if not inside:
+                raise ConfigError(
+                    f"{path} holds no bag (.bag, .mcap or .db3 files, or rosbag2 folders)"
+                )
+            found.extend(inside)
+        else:
+            found.append(path)  # a bag, or a path the reader will name as missing
+    unique: list[Path] = []
+    for bag in found:
+        if bag.resolve() not in {b.resolve() for b in unique}:
+            unique.append(bag)
+    return unique
+
+
+def _out_name(bag: Path) -> str:
+    """The folder a bag's output goes into: its name without a storage suffix."""
+    return (bag.name if bag.is_dir() else bag.stem).removesuffix(".bag")
+
+
+def bag_tasks(
+    bags: Sequence[Path], options: BagRunOptions, config: DetectorConfig
+) -> list[BagTask]:
+    """One task per bag, each writing into ``options.out_dir / <bag name>``.
+
+    Raises:
+        ConfigError: two bags whose outputs would share a folder (same name), or
+            ``--mcap`` with several bags (one MCAP file cannot hold several runs).
+    """
+    if options.mcap_path is not None and len(bags) > 1:
+        raise ConfigError("--mcap names one file: run one bag at a time to write MCAP results")
+    by_name: dict[str, Path] = {}
+    for bag in bags:
+        name = _out_name(bag)
+        if name in by_name:
+            raise ConfigError(
+                f"{by_name[name]} and {bag} would both write into {Path(options.out_dir) / name}; "
+                "rename one, or run them into different --out folders"
+            )
+        by_name[name] = bag
+    return [
+        BagTask(bag, dataclasses.replace(options, out_dir=Path(options.out_dir) / name), config)
+        for name, bag in by_name.items()
+    ]
+
+
+def is_complete(folder: Path) -> bool:
+    """Whether ``folder`` holds a finished run (its ``summary.json`` says ``complete``)."""
+    try:
+        summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and summary.get("status") == "complete"
+
+
+def count_lines(path: Path) -> int:
+    """Non-empty lines of a text file (0 when it does not exist)."""
+    if not path.is_file():
+        return 0
+    with path.open("rb") as handle:
+        return sum(1 for line in handle if line.strip())
+
+
+def batch_summary(
+    tasks: Sequence[BagTask],
+    outcomes: Sequence[TaskOutcome[BagResult]],
+    workers: int,
+    seconds: float,
+) -> dict[str, object]:
+    """The ``--json`` summary: per bag its scans, lines and errors; the workers; wall time."""
+    bags = []
+    for task, outcome in zip(tasks, outcomes, strict=True):
+        result = outcome.value
+        bags.append(
+            {
+                "bag": str(task.bag),
+                "out_dir": str(task.options.out_dir),
+                "status": "failed" if result is None else result.status,
+                "scans": 0 if result is None else result.scans,
+                "lines": count_lines(Path(task.options.out_dir) / DETECTIONS_FILE),
+                "skipped": False if result is None else result.skipped,
+                "errors": [] if outcome.error is None else [outcome.error],
+                "attempts": outcome.attempts,
+            }
+        )
+    return {"bags": bags, "workers": workers, "seconds": seconds}
