@@ -86,6 +86,21 @@ def test_a_setup_that_fails_is_one_error_naming_its_cause_and_stops_ray() -> Non
     assert not ray.is_initialized()
 
 
+def test_ctrl_c_while_running_stops_the_workers_and_ray_then_re_raises() -> None:
+    pool = RayWorkerPool(worker_state, square_or_fail, workers=2)
+    done: list[int] = []
+
+    def interrupt_after_the_first(outcome: object) -> None:
+        done.append(1)
+        raise KeyboardInterrupt  # what Ctrl-C raises in the driver while it waits
+
+    with pytest.raises(KeyboardInterrupt):
+        pool.run(list(range(6)), on_done=interrupt_after_the_first)
+    assert done == [1]
+    assert not ray.is_initialized()
+    pool.close()  # idempotent after the interrupt
+
+
 @pytest.fixture
 def ray_head() -> Iterator[str]:
     """A Ray head node started as its own process (``ray start --head``); its address.
