@@ -6,6 +6,7 @@ Slow (each test starts Ray: about 3 s here); skipped where Ray is not installed.
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -99,6 +100,20 @@ def test_ctrl_c_while_running_stops_the_workers_and_ray_then_re_raises() -> None
     assert done == [1]
     assert not ray.is_initialized()
     pool.close()  # idempotent after the interrupt
+
+
+@pytest.mark.parametrize(
+    ("address", "message"),
+    [
+        ("127.0.0.1:1", "cannot reach the Ray cluster at 127.0.0.1:1"),
+        ("ray://127.0.0.1:1", "cannot reach the Ray cluster at ray://127.0.0.1:1"),
+        ("nonsense", "--ray-address must be auto, HOST:PORT or ray://HOST:PORT"),
+    ],
+)
+def test_an_address_without_a_cluster_is_an_error_at_once(address: str, message: str) -> None:
+    with pytest.raises(WorkerError, match=re.escape(message)):
+        RayWorkerPool(worker_state, square_or_fail, workers=1, address=address)
+    assert not ray.is_initialized()
 
 
 @pytest.fixture

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import socket
 from collections import deque
 from collections.abc import Callable, Sequence
 from types import ModuleType
@@ -49,6 +50,28 @@ def _import_ray() -> ModuleType:
     except ImportError as err:
         raise WorkerError(f"more than one worker needs Ray: {INSTALL_HINT} ({err})") from err
     return ray
+
+
+def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
+    """Fail fast when a ``HOST:PORT`` (or ``ray://HOST:PORT``) address does not answer.
+
+    ``ray.init`` would retry an unreachable head for minutes; ``auto`` (the cluster that
+    ``ray start`` recorded on this machine) is left to Ray.
+
+    Raises:
+        WorkerError: the address is not ``auto``/``HOST:PORT`` or nothing listens there.
+    """
+    if address == "auto":
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        raise WorkerError(
+            f"--ray-address must be auto, HOST:PORT or ray://HOST:PORT, got {address!r}"
+        )
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as err:
+        raise WorkerError(f"cannot reach the Ray cluster at {address}: {err}") from err
 
 
 class _Worker:
@@ -119,6 +142,7 @@ class RayWorkerPool(Generic[StateT, TaskT, ResultT]):
                 if address is None:
                     ray.init(num_cpus=workers, **options)
                 else:
+                    _check_reachable(address)
                     ray.init(address=address, **options)
             except (ConnectionError, RuntimeError, ValueError) as err:
                 where = "a local Ray instance" if address is None else f"Ray at {address!r}"
