@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import sys
 import time
 from array import array
@@ -131,6 +132,9 @@ class BagRunOptions:
             )
         if self.every < 1:
             raise ConfigError(f"--every must be >= 1, got {self.every}")
+        for flag, value in (("--start", self.start_s), ("--end", self.end_s)):
+            if value is not None and not math.isfinite(value):
+                raise ConfigError(f"{flag} must be a finite number of seconds, got {value}")
         if self.start_s is not None and self.end_s is not None and not self.end_s > self.start_s:
             raise ConfigError(f"--end ({self.end_s} s) must be after --start ({self.start_s} s)")
 

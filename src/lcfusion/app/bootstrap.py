@@ -36,7 +36,7 @@ from lcfusion.core.batch import ResultT, StateT, TaskOutcome, TaskT
 from lcfusion.core.ports import Classifier, FrameDetector, ResultRecorder, WorkerPool
 from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import CameraModel, Extrinsic, Pose2D, Transform3D, UInt8Image
-from lcfusion.errors import ConfigError
+from lcfusion.errors import ConfigError, FormatError
 
 if TYPE_CHECKING:
     # The parts of one service each: imported where they are built, so that importing this
@@ -257,6 +257,21 @@ def worker_pool(
     from lcfusion.adapters.ray_cluster import RayWorkerPool
 
     return RayWorkerPool(setup, work, workers, address)
+
+
+def _output_folder(folder: Path) -> Path:
+    """Create ``folder`` (and its parents) for a command's outputs.
+
+    Raises:
+        FormatError: it cannot be created (it names a file, or an unwritable place).
+    """
+    if folder.exists() and not folder.is_dir():
+        raise FormatError(f"the output folder {folder} is a file")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise FormatError(f"cannot create the output folder {folder}: {err.strerror}") from err
+    return folder
 
 
 # --- bag runs ---------------------------------------------------------------------------------
@@ -624,7 +639,7 @@ def run_demo(
         recorder = _mcap_writer(options.mcap_path, mounts)
         with _closed_on_error(recorder):
             if out is not None:
-                out.mkdir(parents=True, exist_ok=True)
+                _output_folder(out)
             parts = DemoParts(
                 scenario=scenario,
                 sim=sim,
@@ -940,10 +955,10 @@ def evaluate_sim(
     )
     try:
         if out is not None:
-            clear_previous_evaluation(out)
+            clear_previous_evaluation(_output_folder(out))
         if scenes_dir is not None:
             for name, _kind, scenario, _poses in plans:
-                (scenes_dir / name).mkdir(parents=True, exist_ok=True)
+                _output_folder(scenes_dir / name)
                 (scenes_dir / name / "scenario.yaml").write_text(
                     dump_scenario(scenario), encoding="utf-8"
                 )

@@ -31,6 +31,7 @@ from lcfusion.core.navigation import ControllerConfig
 from lcfusion.core.ports import FrameDetector
 from lcfusion.core.types import Detection, Pose2D
 from lcfusion.core.world_map import MapMarker
+from lcfusion.errors import FormatError
 
 __all__ = ["FIGURES", "run_navigate_2d"]
 
@@ -58,6 +59,9 @@ def run_navigate_2d(
         controller: ``"lcfusion"`` (default) or ``"thesis"``.
         interest: the stop rule; by default every label, score ≥ 0.5, within 1.5 m, 10 s.
         timeout_s: mission time limit, seconds of simulated time.
+
+    Raises:
+        FormatError: the output folder cannot be created.
     """
     world = world2d_map(sim.world)
     start = sim.pose
@@ -74,7 +78,12 @@ def run_navigate_2d(
         interest=interest if interest is not None else InterestConfig(),
         timeout_s=timeout_s,
     )
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise FormatError(f"the output folder {out_dir} is a file")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise FormatError(f"cannot create the output folder {out_dir}: {err.strerror}") from err
     goal_pose = Pose2D(*goal)
 
     def capture(frame: SensorFrame, detection: Detection, index: int) -> str:

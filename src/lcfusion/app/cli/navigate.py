@@ -46,8 +46,10 @@ def navigate_2d_command(args: argparse.Namespace) -> int:
     from lcfusion.app.navigate2d import run_navigate_2d
     from lcfusion.errors import ConfigError
 
-    if args.dwell < 0.0 or args.timeout <= 0.0:
-        raise ConfigError(f"need --dwell >= 0 and --timeout > 0, got {args.dwell}, {args.timeout}")
+    if not (0.0 <= args.dwell < math.inf and 0.0 < args.timeout < math.inf):
+        raise ConfigError(
+            f"need a finite --dwell >= 0 and --timeout > 0, got {args.dwell}, {args.timeout}"
+        )
     sim = build_sim_2d(load_world_spec(args.world) if args.world is not None else None)
     x, y, theta_deg = args.goal
     result = run_navigate_2d(
