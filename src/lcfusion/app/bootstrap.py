@@ -24,6 +24,7 @@ from lcfusion.adapters.classifiers import BUILTIN_MODELS, load_classifier
 from lcfusion.adapters.classifiers.catalog import builtin_spec
 from lcfusion.adapters.formats.camera_info import load_camera_info
 from lcfusion.adapters.formats.extrinsic import load_extrinsic as read_extrinsic
+from lcfusion.adapters.formats.folders import output_folder
 from lcfusion.app.config import (
     DetectorConfig,
     ModelConfig,
@@ -36,7 +37,7 @@ from lcfusion.core.batch import ResultT, StateT, TaskOutcome, TaskT
 from lcfusion.core.ports import Classifier, FrameDetector, ResultRecorder, WorkerPool
 from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import CameraModel, Extrinsic, Pose2D, Transform3D, UInt8Image
-from lcfusion.errors import ConfigError, FormatError
+from lcfusion.errors import ConfigError
 
 if TYPE_CHECKING:
     # The parts of one service each: imported where they are built, so that importing this
@@ -257,21 +258,6 @@ def worker_pool(
     from lcfusion.adapters.ray_cluster import RayWorkerPool
 
     return RayWorkerPool(setup, work, workers, address)
-
-
-def _output_folder(folder: Path) -> Path:
-    """Create ``folder`` (and its parents) for a command's outputs.
-
-    Raises:
-        FormatError: it cannot be created (it names a file, or an unwritable place).
-    """
-    if folder.exists() and not folder.is_dir():
-        raise FormatError(f"the output folder {folder} is a file")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise FormatError(f"cannot create the output folder {folder}: {err.strerror}") from err
-    return folder
 
 
 # --- bag runs ---------------------------------------------------------------------------------
@@ -604,7 +590,8 @@ def run_demo(
         SimulationError: MuJoCo or its renderer is unavailable.
         ClassifierError: the classifier cannot be built.
         ConfigError: ``options.seconds`` is not positive.
-        FormatError: the MCAP file cannot be opened for writing.
+        FormatError: the MCAP file cannot be opened for writing, or the output folder cannot
+            be created.
     """
     from lcfusion.adapters.formats.jsonl import JsonlDetectionSink
     from lcfusion.adapters.render.video import VideoWriter
@@ -639,7 +626,7 @@ def run_demo(
         recorder = _mcap_writer(options.mcap_path, mounts)
         with _closed_on_error(recorder):
             if out is not None:
-                _output_folder(out)
+                output_folder(out)
             parts = DemoParts(
                 scenario=scenario,
                 sim=sim,
@@ -923,6 +910,7 @@ def evaluate_sim(
         ClassifierError: a classifier cannot be built.
         WorkerError: more than one worker without Ray, or a Ray cluster that cannot be joined.
         EvaluationError: a scene failed (after its retry); the others' files are written.
+        FormatError: the output folder cannot be created (``--out`` names a file).
     """
     from lcfusion.adapters.formats.eval_files import clear_previous_evaluation
     from lcfusion.adapters.sim.scene_generator import dump_scenario
@@ -955,10 +943,10 @@ def evaluate_sim(
     )
     try:
         if out is not None:
-            clear_previous_evaluation(_output_folder(out))
+            clear_previous_evaluation(output_folder(out))
         if scenes_dir is not None:
             for name, _kind, scenario, _poses in plans:
-                _output_folder(scenes_dir / name)
+                output_folder(scenes_dir / name)
                 (scenes_dir / name / "scenario.yaml").write_text(
                     dump_scenario(scenario), encoding="utf-8"
                 )

@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 from typing import Literal
 
+from lcfusion.adapters.formats.folders import output_folder
 from lcfusion.adapters.render import plot_map, plot_mission
 from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim
 from lcfusion.adapters.sim.maps import world2d_map
@@ -31,7 +32,6 @@ from lcfusion.core.navigation import ControllerConfig
 from lcfusion.core.ports import FrameDetector
 from lcfusion.core.types import Detection, Pose2D
 from lcfusion.core.world_map import MapMarker
-from lcfusion.errors import FormatError
 
 __all__ = ["FIGURES", "run_navigate_2d"]
 
@@ -78,12 +78,7 @@ def run_navigate_2d(
         interest=interest if interest is not None else InterestConfig(),
         timeout_s=timeout_s,
     )
-    if out_dir.exists() and not out_dir.is_dir():
-        raise FormatError(f"the output folder {out_dir} is a file")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise FormatError(f"cannot create the output folder {out_dir}: {err.strerror}") from err
+    output_folder(out_dir)
     goal_pose = Pose2D(*goal)
 
     def capture(frame: SensorFrame, detection: Detection, index: int) -> str:

@@ -122,7 +122,9 @@ def ray_head() -> Iterator[str]:
 
     Its workers import the tests' task module through ``PYTHONPATH``, as a cluster's nodes
     import lcfusion from their own install. Its temporary folder is short (Ray's sockets
-    live in it, and a Unix socket path holds at most 107 bytes).
+    live in it, and a Unix socket path holds at most 107 bytes). Its teardown runs
+    ``ray stop --force``, which stops every Ray instance on the machine: do not run this test
+    beside a Ray cluster of your own, nor beside another run of the suite.
     """
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
