@@ -34,6 +34,7 @@ __all__ = [
     "count_lines",
     "expand_bags",
     "is_complete",
+    "names_many",
 ]
 
 #: File suffixes of single-file bags found inside a folder of bags.
@@ -82,6 +83,12 @@ def _is_bag(path: Path) -> bool:
     return path.suffix.lower() in _BAG_SUFFIXES
 
 
+def names_many(path: Path) -> bool:
+    """Whether one command-line path stands for several bags: a glob pattern, or a folder
+    that is not itself a rosbag2 bag (a folder of bags)."""
+    return glob.has_magic(str(path)) or (path.is_dir() and not _is_bag(path))
+
+
 def expand_bags(paths: Sequence[Path]) -> list[Path]:
     """The bags named by the command line, in the order given.
 
@@ -95,26 +102,27 @@ def expand_bags(paths: Sequence[Path]) -> list[Path]:
     """
     found: list[Path] = []
     for path in paths:
-        text = str(path)
-        if glob.has_magic(text):
+        if not names_many(path):
+            found.append(path)  # a bag, or a path the reader will name as missing
+        elif glob.has_magic(str(path)):
             root = Path(path.anchor) if path.is_absolute() else Path()
             pattern = str(path.relative_to(root))
             matches = [m for m in sorted(root.glob(pattern)) if _is_bag(m)]
             if not matches:
-                raise ConfigError(f"no bag matches {text!r}")
+                raise ConfigError(f"no bag matches {str(path)!r}")
             found.extend(matches)
-        elif path.is_dir() and not (path / "metadata.yaml").is_file():
+        else:
             inside = sorted(p for p in path.iterdir() if _is_bag(p))
             if not inside:
                 raise ConfigError(
                     f"{path} holds no bag (.bag, .mcap or .db3 files, or rosbag2 folders)"
                 )
             found.extend(inside)
-        else:
-            found.append(path)  # a bag, or a path the reader will name as missing
+    seen: set[Path] = set()
     unique: list[Path] = []
     for bag in found:
-        if bag.resolve() not in {b.resolve() for b in unique}:
+        if bag.resolve() not in seen:
+            seen.add(bag.resolve())
             unique.append(bag)
     return unique
 

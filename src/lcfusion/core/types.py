@@ -616,6 +616,13 @@ class Pose2D:
     y_m: float
     theta_rad: float
 
+    def as_transform(self, child: str, parent: str) -> Transform3D:
+        """The pose as the transform ``child → parent`` (yaw about z, the plane at z = 0):
+        e.g. ``base_link → odom`` for an odometry pose."""
+        return Transform3D.from_rpy(
+            0.0, 0.0, self.theta_rad, [self.x_m, self.y_m, 0.0], child, parent
+        )
+
 
 @dataclass(frozen=True)
 class Twist:

@@ -163,7 +163,7 @@ class McapResultWriter:
         """
         edges = [(mount, frame.stamp_s) for mount in self._static]
         if frame.pose is not None:
-            odom = messages.odometry_transform(frame.pose, self._base_frame, ODOM_FRAME)
+            odom = frame.pose.as_transform(self._base_frame, ODOM_FRAME)
             edges.append((odom, odom_stamp_s))
         if frame.extrinsic is not None:
             camera_in_laser = frame.extrinsic.laser_to_camera.inverse()

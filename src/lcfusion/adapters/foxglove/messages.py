@@ -45,7 +45,6 @@ __all__ = [
     "image_annotations",
     "laser_scan",
     "nanoseconds",
-    "odometry_transform",
     "pose_in_frame",
     "scene_update",
     "timestamp",
@@ -292,16 +291,9 @@ def frame_transform(transform: Transform3D, stamp_s: float) -> FoxgloveMessage:
     }
 
 
-def odometry_transform(pose: Pose2D, base_frame: str, odom_frame: str) -> Transform3D:
-    """The planar pose of ``base_frame`` in ``odom_frame`` as a transform (base → odom)."""
-    return Transform3D.from_rpy(
-        0.0, 0.0, pose.theta_rad, [pose.x_m, pose.y_m, 0.0], base_frame, odom_frame
-    )
-
-
 def pose_in_frame(pose: Pose2D, stamp_s: float, frame_id: str) -> FoxgloveMessage:
     """A ``foxglove.PoseInFrame``: the planar pose (x, y metres, yaw radians) in ``frame_id``."""
-    quaternion = odometry_transform(pose, "base", frame_id).as_quaternion()
+    quaternion = pose.as_transform("base", frame_id).as_quaternion()
     return {
         "timestamp": timestamp(stamp_s),
         "frame_id": frame_id,

@@ -54,10 +54,7 @@ class FrameBagRecorder:
         if frame.pose is not None:
             pose = frame.pose
             writer.write_odometry(pose, frame.stamp_s)
-            odom = Transform3D.from_rpy(
-                0.0, 0.0, pose.theta_rad, [pose.x_m, pose.y_m, 0.0], self._base_frame, "odom"
-            )
-            writer.write_transform(odom, frame.stamp_s)
+            writer.write_transform(pose.as_transform(self._base_frame, "odom"), frame.stamp_s)
         if frame.image is not None and frame.image_stamp_s is not None:
             writer.write_image(frame.image, frame.image_stamp_s)
             if frame.camera is not None:

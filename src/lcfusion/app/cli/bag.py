@@ -152,8 +152,10 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         model={"name": args.model, "device": args.device},
         pipeline={"selection": "all" if args.all else None},
     )
+    from lcfusion.app.bag_batch import names_many
+
     single = len(args.bag) == 1 and args.workers == 1 and args.ray_address is None
-    if not single or _names_many(args.bag[0]):
+    if not single or names_many(args.bag[0]):
         return _detect_bags(args, options, config)
     summary = detect_bag(args.bag[0], options, config, progress=not args.quiet)
     if args.json:
@@ -169,13 +171,6 @@ def detect_bag_command(args: argparse.Namespace) -> int:
     if summary.status not in ("complete", "truncated"):
         raise ConfigError(f"run ended with status {summary.status}")
     return 0 if summary.status == "complete" else 1
-
-
-def _names_many(path: Path) -> bool:
-    """Whether one command-line path stands for several bags (a glob, a folder of bags)."""
-    import glob
-
-    return glob.has_magic(str(path)) or (path.is_dir() and not (path / "metadata.yaml").exists())
 
 
 def _detect_bags(args: argparse.Namespace, options: Any, config: Any) -> int:
