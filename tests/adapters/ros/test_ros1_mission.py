@@ -107,14 +107,18 @@ def _expect_zero_after(world: Process, commands: TopicRecorder, stream: str) -> 
     def zeros() -> list[float]:
         return [t for t, v, w in _commands(commands) if t > stopped_at and (v, w) == (0, 0)]
 
+    def since_last_motion() -> tuple[float, list[tuple[float, float]]]:
+        after = [(t, v, w) for t, v, w in _commands(commands) if t > stopped_at]
+        last = max((t for t, v, w in after if (v, w) != (0, 0)), default=stopped_at)
+        return last, [(v, w) for t, v, w in after if t > last]
+
     wait_until(lambda: bool(zeros()), 5.0, f"a zero-velocity command after stopping {stream}")
-    count = len(_commands(commands))
-    wait_until(lambda: len(_commands(commands)) >= count + 3, 5.0, "three more commands")
-    after = [(t, v, w) for t, v, w in _commands(commands) if t > stopped_at]
-    last_motion = max((t for t, v, w in after if (v, w) != (0, 0)), default=stopped_at)
+    wait_until(
+        lambda: len(since_last_motion()[1]) >= 3, 5.0, "three commands after the last motion"
+    )
+    last_motion, settled = since_last_motion()
     # The watchdog (0.5 s) plus one read timeout and one control period of slack.
     assert last_motion - stopped_at < WATCHDOG_S + 0.4
-    settled = [(v, w) for t, v, w in after if t > last_motion]
     assert len(settled) >= 3
     assert set(settled) == {(0.0, 0.0)}
 
