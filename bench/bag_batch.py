@@ -2,7 +2,8 @@
 
 Usage::
 
-    .venv/bin/python bench/bag_batch.py [--bags 8] [--pairs 100] [--workers 2] [--json]
+    .venv/bin/python bench/bag_batch.py [--bags 8] [--pairs 100] [--workers 2] [--window S]
+        [--json]
 
 Writes ``--bags`` bags of the test suite's scene (``tests/bag_scenes.py``: 181-beam scans at
 10 Hz, 320×240 JPEG images 10 ms after each, camera_info, a static TF) with ``--pairs``
@@ -10,8 +11,11 @@ scan/image pairs each, then runs the whole batch with the real classifier (the d
 EfficientNet-Lite0 and back end), first on one worker in this process (the serial path, the
 baseline) and then on ``--workers`` Ray workers (a local instance started for the run, its
 start-up included in the time), into fresh folders. Each worker's classifier gets
-``cores // workers`` inference threads (at least one), the serial one all cores. Prints both
-rates, their ratio, and whether the outputs are identical (``detections.jsonl`` apart from
+``cores // workers`` inference threads (at least one), the serial one all cores. With
+``--window S`` the workers take each bag in windows of about S seconds (``detect-bag
+--window``), and a third run takes them in windows on one worker, which measures what the
+windows cost (each reads its bag from the start). Prints the rates, the ratio to the serial
+run, and whether the outputs are identical (``detections.jsonl`` apart from
 ``timing_ms``); ``--json`` prints them as the last line.
 """
 
@@ -45,6 +49,7 @@ def main() -> None:
     parser.add_argument("--bags", type=int, default=8)
     parser.add_argument("--pairs", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--window", type=float, help="windows of about this many seconds")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     cores = os.cpu_count() or 1
@@ -55,19 +60,26 @@ def main() -> None:
             write_scene_bag(folder / f"bag_{i:02d}.bag", n_scans=args.pairs, compressed=True).path
             for i in range(args.bags)
         ]
+        plans = {"serial": (1, None), "parallel": (args.workers, args.window)}
+        if args.window is not None:
+            plans["serial_windowed"] = (1, args.window)
         runs = {}
-        for workers in (1, args.workers):
+        for name, (workers, window_s) in plans.items():
             threads = max(1, cores // workers)
             config = DetectorConfig(model=ModelConfig(threads=threads))
-            out = Path(tmp) / f"out_{workers}"
+            out = Path(tmp) / f"out_{name}"
             options = BagRunOptions(out_dir=out, write_frames=False)
-            tasks, outcomes, seconds = detect_bags(bags, options, config, workers)
+            tasks, outcomes, seconds = detect_bags(
+                bags, options, config, workers, window_s=window_s
+            )
             assert all(o.ok for o in outcomes), [o.error for o in outcomes if not o.ok]
             frames = sum(len(_records(Path(t.options.out_dir))) for t in tasks)
-            runs[workers] = (seconds, frames, out, threads)
-        serial, parallel = runs[1], runs[args.workers]
+            runs[name] = (seconds, frames, out, threads)
+        serial, parallel = runs["serial"], runs["parallel"]
         identical = all(
-            _records(serial[2] / b.stem) == _records(parallel[2] / b.stem) for b in bags
+            _records(serial[2] / b.stem) == _records(run[2] / b.stem)
+            for b in bags
+            for run in runs.values()
         )
     result = {
         "bags": args.bags,
@@ -84,16 +96,22 @@ def main() -> None:
             "pairs_per_s": parallel[1] / parallel[0],
             "threads_per_worker": parallel[3],
         },
+        "window_s": args.window,
         "speedup": serial[0] / parallel[0],
         "identical": identical,
     }
-    print(
+    windows = "" if args.window is None else f" in windows of {args.window:g} s"
+    line = (
         f"{args.bags} bags × {args.pairs} pairs, classifier on, {cores} cores: "
         f"1 worker {serial[0]:.1f} s ({result['serial']['pairs_per_s']:.1f} pairs/s), "
-        f"{args.workers} Ray workers {parallel[0]:.1f} s "
-        f"({result['parallel']['pairs_per_s']:.1f} pairs/s): {result['speedup']:.2f}×, "
-        f"outputs identical: {identical}"
+        f"{args.workers} Ray workers{windows} {parallel[0]:.1f} s "
+        f"({result['parallel']['pairs_per_s']:.1f} pairs/s): {result['speedup']:.2f}×"
     )
+    if "serial_windowed" in runs:
+        seconds = runs["serial_windowed"][0]
+        result["serial_windowed"] = {"seconds": seconds, "cost": seconds / serial[0] - 1.0}
+        line += f"; 1 worker{windows} {seconds:.1f} s ({seconds / serial[0] - 1.0:+.1%})"
+    print(f"{line}; outputs identical: {identical}")
     if args.json:
         print(json.dumps(result))
 

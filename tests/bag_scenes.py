@@ -9,13 +9,16 @@ projects, so crops at the detected boxes contain it.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from lcfusion.adapters.ros.messages import scan_to_msg
 from lcfusion.adapters.rosbag import BagWriter
+from lcfusion.adapters.rosbag.reader import SCAN_TYPE
 from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, Transform3D, UInt8Image
 
 __all__ = [
@@ -25,6 +28,7 @@ __all__ = [
     "SceneBag",
     "scene_image",
     "scene_scan",
+    "write_messy_bag",
     "write_scene_bag",
 ]
 
@@ -130,3 +134,29 @@ def write_scene_bag(
                 )
                 writer.write_image(pixels, t + image_delay_s, encoding=encoding)
     return SceneBag(path, n_scans, tuple(stamps))
+
+
+def write_messy_bag(path: Path) -> Path:
+    """A 25 Hz laser and a 15 Hz JPEG camera that do not line up, recorded a little out of
+    stamp order; camera_info once at the start (latched) and once later; two malformed
+    scans (warnings while reading) and two corrupt images (warnings while processing)."""
+    image = scene_image()
+    with BagWriter(path) as writer:
+        writer.write_transform(EXTRINSIC.laser_to_camera.inverse(), 100.0, static=True)
+        writer.write_camera_info(CAMERA, 100.0)
+        for k in range(75):
+            t = 100.0 + 0.04 * k
+            log = t + (0.03 if k % 7 == 3 else 0.0)  # a late recording now and then
+            scan = scene_scan(t, object_x_m=1.5 + 0.01 * k)
+            if k in (11, 40):
+                msg = scan_to_msg(scan, writer.message_types, k)
+                broken = dataclasses.replace(msg, angle_max=msg.angle_max + 1.0)
+                writer.write_message("/scan", SCAN_TYPE, broken, log)
+            else:
+                writer.write_scan(scan, log_time_s=log)
+        for j in range(45):
+            t = 100.013 + j / 15.0
+            payload = b"\xff\xd8 broken" if j in (9, 30) else image
+            writer.write_compressed_image(payload, t, log_time_s=t + 0.002)
+        writer.write_camera_info(CAMERA, 101.5)
+    return path

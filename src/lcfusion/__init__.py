@@ -46,7 +46,7 @@ from lcfusion.core.types import (
 from lcfusion.core.voting import VotingScheme, vote
 from lcfusion.errors import LcfusionError
 
-__version__ = "0.2.0"
+__version__ = "0.3.0.dev0"
 
 __all__ = [
     "BoxProposal",

@@ -8,7 +8,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from tests.bag_scenes import CAMERA, EXTRINSIC, OBJECT_X_M, scene_image, scene_scan, write_scene_bag
+from tests.bag_scenes import (
+    CAMERA,
+    EXTRINSIC,
+    OBJECT_X_M,
+    scene_image,
+    scene_scan,
+    write_messy_bag,
+    write_scene_bag,
+)
 from tests.fakes import FakeClassifier
 
 from lcfusion.adapters.rosbag import BagWriter
@@ -242,6 +250,27 @@ def test_ctrl_c_keeps_what_was_written_and_resume_completes_the_run(tmp_path: Pa
     assert summary.status == "complete"
     assert summary.frames_this_run == 6
     assert summary.frames_processed == 10
+
+
+@pytest.mark.parametrize("stop_at", [3, 12, 27])
+def test_a_resumed_run_writes_each_warning_once(tmp_path: Path, stop_at: int) -> None:
+    bag = write_messy_bag(tmp_path / "messy.bag")
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    detect_bag(bag, BagRunOptions(out_dir=whole), detectors=_factory(LocalisationDetector()))
+    with pytest.raises(KeyboardInterrupt):
+        detect_bag(
+            bag,
+            BagRunOptions(out_dir=cut),
+            detectors=_factory(_InterruptAt(stop_at, KeyboardInterrupt())),
+        )
+    written = (cut / "warnings.jsonl").read_text(encoding="utf-8").splitlines()
+    assert len(written) == {3: 1, 12: 2, 27: 3}[stop_at]  # cut between the warnings
+    detect_bag(
+        bag, BagRunOptions(out_dir=cut, resume=True), detectors=_factory(LocalisationDetector())
+    )
+    assert (cut / "warnings.jsonl").read_text() == (whole / "warnings.jsonl").read_text()
+    assert _summary(cut)["warnings"] == {"bad_image": 2, "bad_scan": 2}
+    assert [line["index"] for line in _lines(cut)] == [line["index"] for line in _lines(whole)]
 
 
 def test_crash_keeps_the_lines_and_writes_a_failed_summary(tmp_path: Path) -> None:

@@ -39,11 +39,16 @@ def shared_bags(data: Path = SHARED_DATA) -> list[Path]:
     return sorted((data / "bags").rglob("*.bag"))
 
 
-def run_detect_bag(bag: Path, out: Path) -> dict[str, object]:
-    """Run ``detect-bag`` on ``bag`` into ``out``; its exit code, error line and line digests."""
+def run_detect_bag(bag: Path, out: Path, window_s: float | None = None) -> dict[str, object]:
+    """Run ``detect-bag`` on ``bag`` into ``out`` (with ``window_s``: in windows of that many
+    seconds, into ``out/<bag name>``); its exit code, error line and line digests."""
     stderr = io.StringIO()
+    argv = ["detect-bag", str(bag), "--out", str(out), "--no-frames", "--quiet"]
+    if window_s is not None:
+        argv += ["--window", str(window_s)]
+        out = out / bag.stem
     with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
-        code = main(["detect-bag", str(bag), "--out", str(out), "--no-frames", "--quiet"])
+        code = main(argv)
     errors = [
         line.replace(str(SHARED_DATA), "<shared>")
         for line in stderr.getvalue().splitlines()

@@ -188,3 +188,8 @@ def test_two_ray_workers_write_what_one_worker_writes(
     assert _summary(capsys)["workers"] == 2
     for name in ("a", "b", "c"):
         assert _records(parallel / name) == _records(serial / name)
+    windowed = tmp_path / "windowed"  # and every bag cut in windows of two or three scans
+    argv = ["detect-bag", *map(str, bags), *LOCALISE, "--workers", "2", "--window", "0.15"]
+    assert main([*argv, "--out", str(windowed)]) == 0
+    for name in ("a", "b", "c"):
+        assert _records(windowed / name) == _records(serial / name)

@@ -13,6 +13,9 @@ from pathlib import Path
 import pytest
 from tests.e2e.golden_bags import ros2_twin, run_detect_bag, shared_bags
 
+from lcfusion.app.bag_run import BagRunOptions
+from lcfusion.app.bootstrap import describe_bag, plan_bag_windows
+
 GOLDEN = Path(__file__).with_name("golden") / "detect_bag_shared.json"
 
 
@@ -34,6 +37,25 @@ def test_detect_bag_writes_the_golden_records_for_every_shared_bag(
         pairs = enumerate(zip(digests, expected, strict=True))
         first_diff = next((i for i, (a, b) in pairs if a != b), None)
         assert first_diff is None, f"{name}: record {first_diff} differs from the golden one"
+
+
+@pytest.mark.slow
+def test_detect_bag_in_windows_writes_the_golden_records_for_every_shared_bag(
+    shared_data: Path, tmp_path: Path
+) -> None:
+    golden: dict[str, dict[str, object]] = json.loads(GOLDEN.read_text(encoding="utf-8"))
+    split = 0
+    for bag in shared_bags(shared_data):
+        want = golden[str(bag.relative_to(shared_data))]
+        window_s = 1.0  # demo.bag cannot be read: the same error either way
+        if want["exit_code"] == 0:
+            window_s = float(describe_bag(bag)["duration_s"]) / 4.0  # type: ignore[arg-type]
+            options = BagRunOptions(out_dir=tmp_path)
+            split += len(plan_bag_windows(bag, options, window_s)) == 4
+        got = run_detect_bag(bag, tmp_path / bag.stem, window_s=window_s)
+        assert (got["exit_code"], got["error"]) == (want["exit_code"], want["error"]), bag.name
+        assert got["digests"] == want["digests"], bag.name
+    assert split == 7
 
 
 @pytest.mark.slow

@@ -1,15 +1,17 @@
-"""Many bags at once (``lcfusion detect-bag BAG… [--workers N]``): one task per bag.
+"""Many bags at once (``lcfusion detect-bag BAG… [--workers N] [--window S]``): bag tasks.
 
 Each bag is an independent task run by :func:`lcfusion.app.bootstrap.detect_bag` into
 ``OUT/<bag name>/``, exactly as a run of that bag alone writes it (``detections.jsonl``,
 ``warnings.jsonl``, ``summary.json``, frames), so the outputs do not depend on how many
-workers ran them or in which order they finished. A worker loads the classifier once for all
-its bags. With ``--resume`` a bag whose ``summary.json`` says ``complete`` is skipped and any
-other continues where it stopped. Long bags are not split into time windows: a bag is the
-unit of parallel work (one bag, one worker).
+workers ran them or in which order they finished. With ``--window`` a long bag is several
+tasks, one per window of its candidates (:mod:`lcfusion.app.bag_windows`), merged into the
+same folder once all have finished. A worker loads the classifier once for all its tasks.
+With ``--resume`` a bag whose ``summary.json`` says ``complete`` is skipped, a finished
+window too, and any other continues where it stopped.
 
 This module holds the pure parts: expanding the command line's paths into bags, naming their
-output folders, the per-bag result and the batch summary (``--json``).
+output folders, the tasks, the per-bag outcome of a bag's windows and the batch summary
+(``--json``).
 """
 
 from __future__ import annotations
@@ -17,11 +19,18 @@ from __future__ import annotations
 import dataclasses
 import glob
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from lcfusion.app.bag_run import DETECTIONS_FILE, SUMMARY_FILE, BagRunOptions
+from lcfusion.app.bag_run import (
+    DETECTIONS_FILE,
+    SUMMARY_FILE,
+    BagRunOptions,
+    IndexWindow,
+    check_out_dir,
+)
+from lcfusion.app.bag_windows import WINDOWS_DIR, window_folder
 from lcfusion.app.config import DetectorConfig
 from lcfusion.core.batch import TaskOutcome
 from lcfusion.errors import ConfigError
@@ -29,6 +38,8 @@ from lcfusion.errors import ConfigError
 __all__ = [
     "BagResult",
     "BagTask",
+    "WindowPlan",
+    "bag_outcomes",
     "bag_tasks",
     "batch_summary",
     "count_lines",
@@ -37,23 +48,31 @@ __all__ = [
     "names_many",
 ]
 
+#: The windows of a bag's candidates (``--window``): ``plan(bag, options)``.
+WindowPlan = Callable[[Path, BagRunOptions], list[IndexWindow]]
+
 #: File suffixes of single-file bags found inside a folder of bags.
 _BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 
 
 @dataclass(frozen=True)
 class BagTask:
-    """One bag of a batch and how to run it.
+    """One bag of a batch, or one window of it, and how to run it.
 
     Attributes:
         bag: the bag (a ROS 1 file, a rosbag2 folder or storage file).
-        options: the ``detect-bag`` options, ``out_dir`` set to the bag's own folder.
+        options: the ``detect-bag`` options, ``out_dir`` set to the task's own folder (the
+            bag's, or its window's inside it).
         config: the detector settings.
+        bag_dir: the bag's output folder.
+        window: the candidates this task processes; ``None`` for the whole bag.
     """
 
     bag: Path
     options: BagRunOptions
     config: DetectorConfig
+    bag_dir: Path
+    window: IndexWindow | None = None
 
 
 @dataclass(frozen=True)
@@ -133,16 +152,29 @@ def _out_name(bag: Path) -> str:
 
 
 def bag_tasks(
-    bags: Sequence[Path], options: BagRunOptions, config: DetectorConfig
+    bags: Sequence[Path],
+    options: BagRunOptions,
+    config: DetectorConfig,
+    windows: WindowPlan | None = None,
 ) -> list[BagTask]:
-    """One task per bag, each writing into ``options.out_dir / <bag name>``.
+    """The tasks of a batch, each bag writing into ``options.out_dir / <bag name>``.
+
+    One task per bag; with ``windows`` one per window of a bag that has several (into
+    ``<bag name>/windows/FIRST-STOP``). With ``resume`` a bag that is complete, or holds the
+    records of a run of it whole, is one task (skipped, or resumed whole).
 
     Raises:
-        ConfigError: two bags whose outputs would share a folder (same name), or
-            ``--mcap`` with several bags (one MCAP file cannot hold several runs).
+        ConfigError: two bags whose outputs would share a folder (same name), ``--mcap``
+            with several bags (one MCAP file cannot hold several runs), windows with
+            ``--mcap`` or ``--video`` (one file per bag), or, without ``resume``, a bag
+            folder that holds an earlier run's records or windows.
     """
     if options.mcap_path is not None and len(bags) > 1:
         raise ConfigError("--mcap names one file: run one bag at a time to write MCAP results")
+    if windows is not None and (options.mcap_path is not None or options.video_fps is not None):
+        raise ConfigError(
+            "--window cannot be combined with --mcap or --video (one file for the whole bag)"
+        )
     by_name: dict[str, Path] = {}
     for bag in bags:
         name = _out_name(bag)
@@ -152,10 +184,30 @@ def bag_tasks(
                 "rename one, or run them into different --out folders"
             )
         by_name[name] = bag
-    return [
-        BagTask(bag, dataclasses.replace(options, out_dir=Path(options.out_dir) / name), config)
-        for name, bag in by_name.items()
-    ]
+    tasks: list[BagTask] = []
+    for name, bag in by_name.items():
+        bag_dir = Path(options.out_dir) / name
+        whole = BagTask(bag, dataclasses.replace(options, out_dir=bag_dir), config, bag_dir)
+        started_whole = count_lines(bag_dir / DETECTIONS_FILE) > 0 or is_complete(bag_dir)
+        plan = (
+            [] if windows is None or (options.resume and started_whole) else windows(bag, options)
+        )
+        if len(plan) <= 1:
+            tasks.append(whole)
+            continue
+        if not options.resume:
+            check_out_dir(bag_dir, resume=False)
+            if (bag_dir / WINDOWS_DIR).is_dir() and any((bag_dir / WINDOWS_DIR).iterdir()):
+                raise ConfigError(
+                    f"{bag_dir / WINDOWS_DIR} holds the windows of an earlier run; pass "
+                    "--resume to continue it or choose another --out"
+                )
+        for window in plan:
+            folder = window_folder(bag_dir, window)
+            tasks.append(
+                BagTask(bag, dataclasses.replace(options, out_dir=folder), config, bag_dir, window)
+            )
+    return tasks
 
 
 def is_complete(folder: Path) -> bool:
@@ -173,6 +225,54 @@ def count_lines(path: Path) -> int:
         return 0
     with path.open("rb") as handle:
         return sum(1 for line in handle if line.strip())
+
+
+def bag_outcomes(
+    tasks: Sequence[BagTask],
+    outcomes: Sequence[TaskOutcome[BagResult]],
+    merge: Callable[[BagTask, Sequence[IndexWindow]], BagResult],
+) -> tuple[list[BagTask], list[TaskOutcome[BagResult]]]:
+    """One task and outcome per bag, in batch order, from the outcomes of its tasks.
+
+    A bag run whole keeps its own. A bag in windows is merged (``merge(bag task, windows)``,
+    see :func:`lcfusion.app.bag_windows.merge_windows`) when every window succeeded; else
+    its outcome is failed with each failed window's error (``window FIRST-STOP: …``), and the
+    finished windows stay for ``--resume``.
+    """
+    groups: dict[Path, list[tuple[BagTask, TaskOutcome[BagResult]]]] = {}
+    for task, outcome in zip(tasks, outcomes, strict=True):
+        groups.setdefault(task.bag_dir, []).append((task, outcome))
+    bag_list: list[BagTask] = []
+    merged: list[TaskOutcome[BagResult]] = []
+    for index, parts in enumerate(groups.values()):
+        first = parts[0][0]
+        attempts = max(outcome.attempts for _, outcome in parts)
+        if first.window is None:
+            bag_list.append(first)
+            merged.append(dataclasses.replace(parts[0][1], index=index))
+            continue
+        whole = BagTask(
+            first.bag,
+            dataclasses.replace(first.options, out_dir=first.bag_dir),
+            first.config,
+            first.bag_dir,
+        )
+        bag_list.append(whole)
+        errors = [
+            f"window {task.window.name}: {outcome.error}"
+            for task, outcome in parts
+            if outcome.error is not None and task.window is not None
+        ]
+        if errors:
+            merged.append(TaskOutcome(index, None, "; ".join(errors), attempts))
+            continue
+        windows = [task.window for task, _ in parts if task.window is not None]
+        value = merge(whole, windows)
+        skipped = all(outcome.value is not None and outcome.value.skipped for _, outcome in parts)
+        merged.append(
+            TaskOutcome(index, dataclasses.replace(value, skipped=skipped), None, attempts)
+        )
+    return bag_list, merged
 
 
 def batch_summary(

@@ -43,7 +43,7 @@ from lcfusion.adapters.formats.jsonl import WarningLog, read_json_lines
 from lcfusion.adapters.render.overlay import annotate_detections
 from lcfusion.adapters.render.topdown import draw_topdown
 from lcfusion.adapters.render.video import VideoWriter
-from lcfusion.adapters.rosbag.frames import BagFrames, FrameCandidate
+from lcfusion.adapters.rosbag.frames import BagFrames, FrameCandidate, WarningCallback
 from lcfusion.adapters.rosbag.info import TopicSelection
 from lcfusion.adapters.rosbag.reader import BagReader
 from lcfusion.core.clustering import ClusteringConfig
@@ -56,14 +56,20 @@ from lcfusion.errors import BagError, ConfigError, LcfusionError
 __all__ = [
     "DEFAULT_SYNC",
     "DETECTIONS_FILE",
+    "FRAMES_DIR",
     "SUMMARY_FILE",
     "WARNINGS_FILE",
     "BagRunOptions",
     "BagRunParts",
     "BagRunSummary",
     "DetectorFactory",
+    "IndexWindow",
+    "IndexedWarning",
+    "RecordCounts",
+    "WindowGate",
     "camera_mode",
     "check_out_dir",
+    "count_records",
     "latency_percentiles",
     "run_bag",
 ]
@@ -184,6 +190,78 @@ def latency_percentiles(
     return out
 
 
+@dataclass(frozen=True)
+class IndexWindow:
+    """The candidates of a bag numbered ``first`` ≤ index < ``stop`` (``stop=None``: to the end).
+
+    A run in a window reads the bag from its start exactly as the whole run does, so the
+    camera model, the TF tree and the synchroniser are in the whole run's state when the
+    window's first candidate comes and candidates are numbered alike; it processes only its
+    own candidates and stops reading after its last. Its warnings are the ones the whole run
+    writes from just after the candidate before ``first`` up to its last candidate (the last
+    window: to the end of the bag), so the windows of a bag together write exactly the whole
+    run's records and warnings, each once.
+    """
+
+    first: int = 0
+    stop: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.first < 0 or (self.stop is not None and self.stop <= self.first):
+            raise ConfigError(f"a candidate window needs 0 <= first < stop, got {self}")
+
+    @property
+    def name(self) -> str:
+        """``FIRST-STOP`` (six digits each; ``FIRST-end`` for the last window)."""
+        return f"{self.first:06d}-" + ("end" if self.stop is None else f"{self.stop:06d}")
+
+    def holds(self, index: int) -> bool:
+        """Whether the candidate numbered ``index`` is this window's."""
+        return self.first <= index and (self.stop is None or index < self.stop)
+
+    def ended(self, candidates_read: int) -> bool:
+        """Whether every candidate of the window has been read."""
+        return self.stop is not None and candidates_read >= self.stop
+
+
+#: ``warn(kind, message, stamp_s, topic, index)``: a warning and the candidate it belongs to.
+IndexedWarning = Callable[[str, str, "float | None", "str | None", int], None]
+
+
+class WindowGate:
+    """Numbers a run's warnings by candidate and passes on those of its share of the bag.
+
+    The run sets :attr:`candidates_read` after each candidate and :attr:`processing` to the
+    index of the candidate it is processing (``None`` in between). A warning raised while
+    reading belongs to the next candidate (index ``candidates_read``), one raised while
+    processing to that candidate. A warning is passed on when its candidate is in the run's
+    window (:class:`IndexWindow`; while processing it always is) and comes after
+    ``resume_after`` (a resumed run reads the bag again from its start: the earlier run wrote
+    the warnings up to its last record, and :class:`~lcfusion.adapters.formats.jsonl.WarningLog`
+    kept exactly those).
+
+    Args:
+        window: the run's window of candidates.
+        resume_after: the last candidate an earlier run wrote (resume), else -1.
+    """
+
+    def __init__(self, window: IndexWindow, resume_after: int = -1) -> None:
+        self.window = window
+        self.resume_after = resume_after
+        self.candidates_read = 0
+        self.processing: int | None = None
+
+    def guard(self, warn: IndexedWarning) -> WarningCallback:
+        """``warn``, called with the candidate's index for this run's warnings only."""
+
+        def guarded(kind: str, message: str, stamp_s: float | None, topic: str | None) -> None:
+            index = self.candidates_read if self.processing is None else self.processing
+            if self.window.holds(index) and index > self.resume_after:
+                warn(kind, message, stamp_s, topic, index)
+
+        return guarded
+
+
 @dataclass(frozen=True, eq=False)
 class BagRunParts:
     """What :func:`run_bag` works with (built by :func:`lcfusion.app.bootstrap.detect_bag`).
@@ -194,10 +272,12 @@ class BagRunParts:
         warnings: the warning log the frames adapter also writes to.
         localiser: the detector of frames without an image (localisation only).
         detectors: the detector for a calibration (camera mode); ``None`` without a camera.
-        resume_after_index: candidates up to this index were written by an earlier run.
         video: receives every annotated frame (``--video``), or ``None``.
         recorder: receives every processed frame with its record and picture (``--mcap``),
             or ``None``.
+        gate: the window of candidates this run processes, the last one an earlier run wrote
+            (resume), and the gate its warnings pass (the default: the whole bag, from the
+            start).
     """
 
     frames: BagFrames
@@ -205,9 +285,9 @@ class BagRunParts:
     warnings: WarningLog
     localiser: FrameDetector
     detectors: DetectorFactory | None = None
-    resume_after_index: int = -1
     video: VideoWriter | None = None
     recorder: ResultRecorder | None = None
+    gate: WindowGate = field(default_factory=lambda: WindowGate(IndexWindow()))
 
 
 def camera_mode(reader: BagReader, selection: TopicSelection, options: BagRunOptions) -> bool:
@@ -253,6 +333,7 @@ class _Run:
         self.frames_this_run = 0
         self.candidates = 0
         self.video = parts.video
+        self._warn = parts.gate.guard(parts.warnings.warn)
         if options.write_frames:
             (self.out_dir / FRAMES_DIR).mkdir(parents=True, exist_ok=True)
 
@@ -270,21 +351,34 @@ class _Run:
                     refresh=False,
                 )
 
+        gate = self.parts.gate
         for candidate in frames.candidates(on_message):
             index = self._take_turn()
+            gate.candidates_read = self.candidates
             if index is not None:
-                self._process(index, candidate)
+                gate.processing = index
+                try:
+                    self._process(index, candidate)
+                finally:
+                    gate.processing = None
+            if gate.window.ended(self.candidates):
+                return "complete"
         return "truncated" if frames.truncated else "complete"
 
     def _take_turn(self) -> int | None:
         """The index of this candidate if it is to be processed now, else ``None``.
 
         Candidates (pairs, or scans without a camera) are numbered in bag order, so a resumed
-        run with the same options numbers them the same and skips those already written.
+        run with the same options numbers them the same and skips those already written; a
+        run in a window skips those of other windows.
         """
         index = self.candidates
         self.candidates += 1
-        if index % self.options.every or index <= self.parts.resume_after_index:
+        if (
+            index % self.options.every
+            or index <= self.parts.gate.resume_after
+            or not self.parts.gate.window.holds(index)
+        ):
             return None
         return index
 
@@ -300,9 +394,7 @@ class _Run:
         try:
             result = detector(frame)
         except LcfusionError as err:
-            self.parts.warnings.warn(
-                "detector_error", str(err), frame.stamp_s, self.parts.frames.selection.scan
-            )
+            self._warn("detector_error", str(err), frame.stamp_s, self.parts.frames.selection.scan)
             return
         timing = dict(result.timing_ms)
         frame_name: str | None = None
@@ -338,13 +430,32 @@ class _Run:
         self.parts.warnings.close()
 
 
-def _summarise(run: _Run, status: str, started: float) -> BagRunSummary:
-    """Summary over every line of ``detections.jsonl`` (earlier resumed runs included)."""
+@dataclass(frozen=True)
+class RecordCounts:
+    """What a run folder's ``detections.jsonl`` and ``warnings.jsonl`` hold, counted.
+
+    Attributes:
+        frames: records.
+        clusters: clusters over all records.
+        labels: detections per label, most common first.
+        latency_ms: per-stage latency percentiles (:func:`latency_percentiles`).
+        warnings: warnings per kind, sorted by kind.
+    """
+
+    frames: int
+    clusters: int
+    labels: dict[str, int]
+    latency_ms: dict[str, dict[str, float]]
+    warnings: dict[str, int]
+
+
+def count_records(out_dir: Path) -> RecordCounts:
+    """Count every line of ``out_dir``'s records and warnings (earlier resumed runs included)."""
     labels: Counter[str] = Counter()
     samples: dict[str, array[float]] = {}  # 8 bytes a sample: summaries of long bags stay small
     n_frames = 0
     clusters = 0
-    for record in read_json_lines(run.out_dir / DETECTIONS_FILE):
+    for record in read_json_lines(out_dir / DETECTIONS_FILE):
         n_frames += 1
         clusters += len(record.get("clusters", []))
         for detection in record.get("detections", []):
@@ -352,21 +463,33 @@ def _summarise(run: _Run, status: str, started: float) -> BagRunSummary:
         for stage, value in record.get("timing_ms", {}).items():
             samples.setdefault(stage, array("d")).append(float(value))
     warnings: Counter[str] = Counter(
-        str(w.get("kind", "?")) for w in read_json_lines(run.parts.warnings.path)
+        str(w.get("kind", "?")) for w in read_json_lines(out_dir / WARNINGS_FILE)
     )
+    return RecordCounts(
+        n_frames,
+        clusters,
+        dict(labels.most_common()),
+        latency_percentiles(samples),
+        dict(sorted(warnings.items())),
+    )
+
+
+def _summarise(run: _Run, status: str, started: float) -> BagRunSummary:
+    """Summary over every line of ``detections.jsonl`` (earlier resumed runs included)."""
+    counts = count_records(run.out_dir)
     frames = run.parts.frames
     return BagRunSummary(
         status=status,
         mode="detection" if frames.camera_mode else "localisation",
         bag=str(frames.reader.path),
         selected=frames.selection.as_dict(),
-        frames_processed=n_frames,
+        frames_processed=counts.frames,
         frames_this_run=run.frames_this_run,
         messages_read=frames.messages_read,
-        label_counts=dict(labels.most_common()),
-        clusters_total=clusters,
-        latency_ms=latency_percentiles(samples),
-        warnings=dict(sorted(warnings.items())),
+        label_counts=counts.labels,
+        clusters_total=counts.clusters,
+        latency_ms=counts.latency_ms,
+        warnings=counts.warnings,
         sync=frames.sync_report.as_dict() if frames.camera_mode else {},
         wall_s=time.perf_counter() - started,
         out_dir=str(run.out_dir),

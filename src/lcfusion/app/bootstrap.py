@@ -50,7 +50,7 @@ if TYPE_CHECKING:
     from lcfusion.adapters.sim.world2d_spec import World2DSpec
     from lcfusion.app.bag_batch import BagResult, BagTask
     from lcfusion.app.bag_eval import BagEvalResult
-    from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, DetectorFactory
+    from lcfusion.app.bag_run import BagRunOptions, BagRunSummary, DetectorFactory, IndexWindow
     from lcfusion.app.demo import DemoOptions, DemoResult
     from lcfusion.app.evaluation import (
         EvalResult,
@@ -315,6 +315,7 @@ def detect_bag(
     localiser: FrameDetector | None = None,
     progress: bool = False,
     recorder: ResultRecorder | None = None,
+    window: IndexWindow | None = None,
 ) -> BagRunSummary:
     """Run the detector over a bag (``lcfusion detect-bag``): build the parts, then run them.
 
@@ -333,6 +334,8 @@ def detect_bag(
         localiser: replaces the localisation-only detector (runs without a camera).
         progress: show a progress bar on stderr.
         recorder: replaces the MCAP file of ``options.mcap_path`` (a fake in tests).
+        window: process only these candidates (:class:`~lcfusion.app.bag_run.IndexWindow`,
+            one window of a long bag); ``None`` for the whole bag.
 
     Raises:
         BagError: an unreadable bag, no LaserScan topic, images without camera_info.
@@ -358,13 +361,18 @@ def detect_bag(
         with _closed_on_error(recorder):
             mode: OpenMode = "append" if options.resume else "replace"
             sink = JsonlDetectionSink(out / bag_run.DETECTIONS_FILE, mode, check=_has_index)
-            warnings = WarningLog(out / bag_run.WARNINGS_FILE, mode)
+            last = sink.last_kept
+            resume_after = -1 if last is None else int(last["index"])
+            warnings = WarningLog(out / bag_run.WARNINGS_FILE, mode, through_index=resume_after)
+            gate = bag_run.WindowGate(
+                window if window is not None else bag_run.IndexWindow(), resume_after
+            )
             frames = BagFrames(
                 reader,
                 selection,
                 camera_mode,
                 options.sync,
-                warnings.warn,
+                gate.guard(warnings.warn),
                 camera=options.camera,
                 extrinsic=options.extrinsic,
                 start_s=None if options.start_s is None else reader.start_s + options.start_s,
@@ -372,8 +380,6 @@ def detect_bag(
             )
             if detectors is None and camera_mode:
                 detectors = DetectorCache(config, classifier).detector_for
-            last = sink.last_kept
-            resume_after = -1 if last is None else int(last["index"])
             parts = bag_run.BagRunParts(
                 frames=frames,
                 sink=sink,
@@ -384,13 +390,13 @@ def detect_bag(
                     else LocalisationDetector(options.clustering, options.extrinsic)
                 ),
                 detectors=detectors,
-                resume_after_index=resume_after,
                 video=(
                     None
                     if options.video_fps is None
                     else VideoWriter(out / f"video_{resume_after + 1:06d}.mp4", options.video_fps)
                 ),
                 recorder=recorder,
+                gate=gate,
             )
         return bag_run.run_bag(parts, options, progress)
 
@@ -401,9 +407,8 @@ def _bag_worker_state(model: ModelConfig | None) -> Classifier | None:
 
 
 def _run_bag_task(classifier: Classifier | None, task: BagTask) -> BagResult:
-    """Run one bag of a batch into its folder (or find it complete, with ``--resume``)."""
-    from lcfusion.adapters.rosbag.info import select_topics
-    from lcfusion.adapters.rosbag.reader import BagReader
+    """Run one bag of a batch, or one window of it, into its folder (or find it complete,
+    with ``--resume``)."""
     from lcfusion.app.bag_batch import BagResult, count_lines, is_complete
     from lcfusion.app.bag_run import DETECTIONS_FILE
 
@@ -411,13 +416,65 @@ def _run_bag_task(classifier: Classifier | None, task: BagTask) -> BagResult:
     skipped = task.options.resume and is_complete(folder)
     status = "complete"
     if not skipped:
-        status = detect_bag(task.bag, task.options, task.config, classifier=classifier).status
+        status = detect_bag(
+            task.bag, task.options, task.config, classifier=classifier, window=task.window
+        ).status
+    lines = count_lines(folder / DETECTIONS_FILE)
+    return BagResult(str(task.bag), str(folder), status, _scan_count(task), lines, skipped)
+
+
+def plan_bag_windows(bag: Path, options: BagRunOptions, window_s: float) -> list[IndexWindow]:
+    """The windows of about ``window_s`` seconds of ``bag`` (``detect-bag --window``).
+
+    As many windows as ``window_s`` goes into the part of the bag that is read
+    (``--start``/``--end``), cut at equal shares of the candidates the bag's index promises:
+    its scans, or without ``--no-camera`` the fewer of its scans and images (a pair needs one
+    of each). A window holds at least one candidate.
+
+    Raises:
+        BagError: the bag cannot be read, or has no LaserScan topic.
+        ConfigError: ``window_s`` not a positive number.
+    """
+    from lcfusion.adapters.rosbag.info import select_topics
+    from lcfusion.adapters.rosbag.reader import BagReader
+    from lcfusion.app import bag_run
+    from lcfusion.app.bag_windows import split_candidates, window_count
+
+    with BagReader(bag) as reader:
+        selection = select_topics(
+            reader, options.scan_topic, options.image_topic, options.camera_info_topic
+        )
+        camera = bag_run.camera_mode(reader, selection, options)
+        start = reader.start_s + (options.start_s or 0.0)
+        end = reader.end_s if options.end_s is None else reader.start_s + options.end_s
+        window = (
+            None if options.start_s is None else start,
+            None if options.end_s is None else end,
+        )
+        streams = [t for t in (selection.scan, selection.image if camera else None) if t]
+        expected = min(reader.count([topic], *window) for topic in streams)
+    return split_candidates(expected, window_count(max(0.0, end - start), window_s))
+
+
+def _merge_bag(task: BagTask, windows: Sequence[IndexWindow]) -> BagResult:
+    """Merge a bag's finished windows into its folder (``bag_windows.merge_windows``)."""
+    from lcfusion.app.bag_batch import BagResult, count_lines
+    from lcfusion.app.bag_run import DETECTIONS_FILE
+    from lcfusion.app.bag_windows import merge_windows
+
+    summary = merge_windows(task.bag_dir, windows)
+    lines = count_lines(task.bag_dir / DETECTIONS_FILE)
+    return BagResult(str(task.bag), str(task.bag_dir), summary.status, _scan_count(task), lines)
+
+
+def _scan_count(task: BagTask) -> int:
+    """LaserScan messages of the task's scan topic in its bag."""
+    from lcfusion.adapters.rosbag.info import select_topics
+    from lcfusion.adapters.rosbag.reader import BagReader
+
     with BagReader(task.bag) as reader:
         scan = select_topics(reader, task.options.scan_topic).scan
-        scans = 0 if scan is None else reader.count([scan])
-    return BagResult(
-        str(task.bag), str(folder), status, scans, count_lines(folder / DETECTIONS_FILE), skipped
-    )
+        return 0 if scan is None else reader.count([scan])
 
 
 def detect_bags(
@@ -427,33 +484,40 @@ def detect_bags(
     workers: int = 1,
     address: str | None = None,
     progress: bool = False,
+    window_s: float | None = None,
 ) -> tuple[list[BagTask], list[TaskOutcome[BagResult]], float]:
     """Run ``detect-bag`` over many bags (:mod:`lcfusion.app.bag_batch`): one task per bag,
-    on :func:`worker_pool` (``workers`` Ray actors, or this process for one).
+    or with ``window_s`` per window of about that many seconds of a longer bag
+    (:func:`plan_bag_windows`, merged when its windows are done), on :func:`worker_pool`
+    (``workers`` Ray actors, or this process for one).
 
     Each bag's output goes into ``options.out_dir / <bag name>`` as a run of that bag alone
-    writes it; each worker builds the classifier of ``config`` once. Returns the tasks, their
-    outcomes (in task order; a bag that failed twice carries its error) and the wall time, s.
+    writes it; each worker builds the classifier of ``config`` once. Returns one task per
+    bag, their outcomes (in bag order; a bag that failed — a window of it twice — carries
+    the error) and the wall time, s.
 
     Raises:
         ConfigError: a path that names no bag, two bags with one output name, bad options.
+        BagError: with ``window_s``, a bag that cannot be read to plan its windows.
         WorkerError: more than one worker without Ray, or a cluster that cannot be joined.
     """
     from tqdm import tqdm
 
-    from lcfusion.app.bag_batch import bag_tasks, expand_bags
+    from lcfusion.app.bag_batch import bag_outcomes, bag_tasks, expand_bags
 
     config = config if config is not None else DetectorConfig()
-    tasks = bag_tasks(expand_bags(bags), options, config)
+    plan = None if window_s is None else functools.partial(plan_bag_windows, window_s=window_s)
+    tasks = bag_tasks(expand_bags(bags), options, config, plan)
     start = time.perf_counter()
     setup = functools.partial(_bag_worker_state, None if options.no_camera else config.model)
     pool: WorkerPool[BagTask, BagResult] = worker_pool(setup, _run_bag_task, workers, address)
-    with tqdm(total=len(tasks), unit="bag", disable=not progress, dynamic_ncols=True) as bar:
+    with tqdm(total=len(tasks), unit="task", disable=not progress, dynamic_ncols=True) as bar:
         try:
             outcomes = pool.run(tasks, on_done=lambda _outcome: bar.update(1))
         finally:
             pool.close()
-    return tasks, outcomes, time.perf_counter() - start
+    per_bag, bag_results = bag_outcomes(tasks, outcomes, _merge_bag)
+    return per_bag, bag_results, time.perf_counter() - start
 
 
 def evaluate_bag(

@@ -152,12 +152,30 @@ class JsonlDetectionSink:
 class WarningLog:
     """``warnings.jsonl``: one line per message or frame a run could not use, and why.
 
-    Each line is ``{"kind", "message", "stamp", "topic"}`` (``stamp`` in seconds or ``null``);
+    Each line is ``{"kind", "message", "stamp", "topic", "index"}`` (``stamp`` in seconds or
+    ``null``; ``index`` the candidate frame the warning belongs to, or ``null``):
     :attr:`counts` tallies this run's warnings by kind.
+
+    Args:
+        path: the file.
+        mode: ``"replace"``, or ``"append"`` (a resumed run: see ``through_index``).
+        through_index: on ``append``, keep the earlier run's lines up to the first whose
+            ``index`` is above this (those the resumed run writes again); ``None`` keeps
+            every complete line.
     """
 
-    def __init__(self, path: Path, mode: OpenMode = "replace") -> None:
-        self._file = JsonLinesFile(path, mode)
+    def __init__(
+        self, path: Path, mode: OpenMode = "replace", through_index: int | None = None
+    ) -> None:
+        check: LineCheck | None = None
+        if through_index is not None:
+            last = through_index
+
+            def check(document: dict[str, Any]) -> bool:
+                index = document.get("index")
+                return isinstance(index, int) and index <= last
+
+        self._file = JsonLinesFile(path, mode, check)
         self.counts: Counter[str] = Counter()
 
     @property
@@ -165,10 +183,19 @@ class WarningLog:
         """The file written."""
         return self._file.path
 
-    def warn(self, kind: str, message: str, stamp_s: float | None, topic: str | None) -> None:
+    def warn(
+        self,
+        kind: str,
+        message: str,
+        stamp_s: float | None,
+        topic: str | None,
+        index: int | None = None,
+    ) -> None:
         """Write one warning line and count it."""
         self.counts[kind] += 1
-        self._file.write({"kind": kind, "message": message, "stamp": stamp_s, "topic": topic})
+        self._file.write(
+            {"kind": kind, "message": message, "stamp": stamp_s, "topic": topic, "index": index}
+        )
 
     def close(self) -> None:
         """Flush, ``fsync`` and close the file."""

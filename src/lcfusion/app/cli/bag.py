@@ -86,6 +86,15 @@ def register(subparsers: Any) -> None:
         help="bags processed at once, on Ray (local instance unless --ray-address) (1)",
     )
     detect.add_argument(
+        "--window",
+        type=float,
+        metavar="SECONDS",
+        help=(
+            "split each bag into windows of about SECONDS, run as tasks of their own and "
+            "merged into OUT/<bag name>/ (a long bag on several workers)"
+        ),
+    )
+    detect.add_argument(
         "--ray-address",
         metavar="ADDR",
         help="join a Ray cluster: auto, HOST:PORT or ray://HOST:PORT (a batch, on its workers)",
@@ -154,7 +163,12 @@ def detect_bag_command(args: argparse.Namespace) -> int:
     )
     from lcfusion.app.bag_batch import names_many
 
-    single = len(args.bag) == 1 and args.workers == 1 and args.ray_address is None
+    single = (
+        len(args.bag) == 1
+        and args.workers == 1
+        and args.ray_address is None
+        and args.window is None
+    )
     if not single or names_many(args.bag[0]):
         return _detect_bags(args, options, config)
     summary = detect_bag(args.bag[0], options, config, progress=not args.quiet)
@@ -180,7 +194,13 @@ def _detect_bags(args: argparse.Namespace, options: Any, config: Any) -> int:
     from lcfusion.app.bootstrap import detect_bags
 
     tasks, outcomes, seconds = detect_bags(
-        args.bag, options, config, args.workers, args.ray_address, progress=not args.quiet
+        args.bag,
+        options,
+        config,
+        args.workers,
+        args.ray_address,
+        progress=not args.quiet,
+        window_s=args.window,
     )
     summary = batch_summary(tasks, outcomes, args.workers, seconds)
     bags: list[dict[str, Any]] = summary["bags"]  # type: ignore[assignment]
