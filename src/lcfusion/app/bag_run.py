@@ -362,8 +362,25 @@ class _Run:
                 finally:
                     gate.processing = None
             if gate.window.ended(self.candidates):
+                self._check_resumed_records(self.candidates)
                 return "complete"
+        if not frames.truncated:
+            self._check_resumed_records(self.candidates)
         return "truncated" if frames.truncated else "complete"
+
+    def _check_resumed_records(self, candidates: int) -> None:
+        """A resumed run's kept records must be of candidates this run has read.
+
+        Raises:
+            ConfigError: they go beyond the candidates the bag has (with these options).
+        """
+        last = self.parts.gate.resume_after
+        if last >= candidates:
+            raise ConfigError(
+                f"{self.out_dir / DETECTIONS_FILE} holds records up to index {last}, but this "
+                f"run has only {candidates} candidates: they are not records of it; run "
+                "again into a new --out"
+            )
 
     def _take_turn(self) -> int | None:
         """The index of this candidate if it is to be processed now, else ``None``.

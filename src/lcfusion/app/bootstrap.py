@@ -276,8 +276,20 @@ def describe_bag(bag_path: str | Path) -> dict[str, object]:
         return bag_info(reader)
 
 
-def _has_index(document: dict[str, object]) -> bool:
-    return isinstance(document.get("index"), int)
+def _increasing_index() -> Callable[[dict[str, object]], bool]:
+    """A record check for a resumed ``detections.jsonl``: an integer ``index`` above the one
+    of the line before (a line failing it is damage)."""
+    previous = -1
+
+    def check(document: dict[str, object]) -> bool:
+        nonlocal previous
+        index = document.get("index")
+        if not isinstance(index, int) or isinstance(index, bool) or index <= previous:
+            return False
+        previous = index
+        return True
+
+    return check
 
 
 def _mcap_writer(
@@ -320,7 +332,9 @@ def detect_bag(
     """Run the detector over a bag (``lcfusion detect-bag``): build the parts, then run them.
 
     Opens the bag, selects its topics, opens the ``options.mcap_path`` MCAP file (before
-    anything else is written, so a bad path costs nothing), ``detections.jsonl`` and
+    anything else is written, so a bad path costs nothing), records the run in ``run.json``
+    (with ``options.resume``: checks that the folder holds a run of this bag with these
+    settings, :mod:`lcfusion.app.run_identity`), opens ``detections.jsonl`` and
     ``warnings.jsonl`` in ``options.out_dir`` (appending after the complete records with
     ``options.resume``) and hands them with the bag's frames to
     :func:`lcfusion.app.bag_run.run_bag`.
@@ -339,15 +353,19 @@ def detect_bag(
 
     Raises:
         BagError: an unreadable bag, no LaserScan topic, images without camera_info.
-        ConfigError: bad options, or an output folder holding a run without ``resume``.
-        FormatError: the MCAP file cannot be opened for writing.
+        ConfigError: bad options, an output folder holding a run without ``resume``, or
+            with ``resume`` one of another bag or other settings, or records beyond the bag.
+        FormatError: the MCAP file cannot be opened for writing; with ``resume``, damage in
+            the records before their last line.
     """
     from lcfusion.adapters.formats.jsonl import JsonlDetectionSink, OpenMode, WarningLog
     from lcfusion.adapters.render.video import VideoWriter
+    from lcfusion.adapters.rosbag.fingerprint import bag_fingerprint
     from lcfusion.adapters.rosbag.frames import BagFrames
     from lcfusion.adapters.rosbag.info import select_topics
     from lcfusion.adapters.rosbag.reader import BagReader
     from lcfusion.app import bag_run
+    from lcfusion.app.run_identity import claim_out_dir, run_settings
 
     out = Path(options.out_dir)
     with BagReader(bag_path) as reader:
@@ -359,8 +377,12 @@ def detect_bag(
         if recorder is None:
             recorder = _mcap_writer(options.mcap_path)
         with _closed_on_error(recorder):
+            settings = run_settings(options, config, window)
+            claim_out_dir(out, bag_fingerprint(reader.path), settings, options.resume)
             mode: OpenMode = "append" if options.resume else "replace"
-            sink = JsonlDetectionSink(out / bag_run.DETECTIONS_FILE, mode, check=_has_index)
+            sink = JsonlDetectionSink(
+                out / bag_run.DETECTIONS_FILE, mode, check=_increasing_index()
+            )
             last = sink.last_kept
             resume_after = -1 if last is None else int(last["index"])
             warnings = WarningLog(out / bag_run.WARNINGS_FILE, mode, through_index=resume_after)
@@ -409,13 +431,18 @@ def _bag_worker_state(model: ModelConfig | None) -> Classifier | None:
 def _run_bag_task(classifier: Classifier | None, task: BagTask) -> BagResult:
     """Run one bag of a batch, or one window of it, into its folder (or find it complete,
     with ``--resume``)."""
+    from lcfusion.adapters.rosbag.fingerprint import bag_fingerprint
     from lcfusion.app.bag_batch import BagResult, count_lines, is_complete
     from lcfusion.app.bag_run import DETECTIONS_FILE
+    from lcfusion.app.run_identity import run_settings, verify_run
 
     folder = Path(task.options.out_dir)
     skipped = task.options.resume and is_complete(folder)
     status = "complete"
-    if not skipped:
+    if skipped:  # a complete folder of another bag or other settings is no reason to skip
+        settings = run_settings(task.options, task.config, task.window)
+        verify_run(folder, bag_fingerprint(task.bag), settings)
+    else:
         status = detect_bag(
             task.bag, task.options, task.config, classifier=classifier, window=task.window
         ).status
@@ -458,10 +485,14 @@ def plan_bag_windows(bag: Path, options: BagRunOptions, window_s: float) -> list
 
 def _merge_bag(task: BagTask, windows: Sequence[IndexWindow]) -> BagResult:
     """Merge a bag's finished windows into its folder (``bag_windows.merge_windows``)."""
+    from lcfusion.adapters.rosbag.fingerprint import bag_fingerprint
     from lcfusion.app.bag_batch import BagResult, count_lines
     from lcfusion.app.bag_run import DETECTIONS_FILE
     from lcfusion.app.bag_windows import merge_windows
+    from lcfusion.app.run_identity import claim_out_dir, run_settings
 
+    settings = run_settings(task.options, task.config, None)
+    claim_out_dir(task.bag_dir, bag_fingerprint(task.bag), settings, resume=False)
     summary = merge_windows(task.bag_dir, windows)
     lines = count_lines(task.bag_dir / DETECTIONS_FILE)
     return BagResult(str(task.bag), str(task.bag_dir), summary.status, _scan_count(task), lines)

@@ -2,9 +2,11 @@
 
 :class:`JsonLinesFile` writes one strict-JSON object per line and flushes it, so a crash or
 Ctrl-C loses nothing already written; :meth:`JsonLinesFile.close` also ``fsync``\\s the file.
-Opened to ``append`` (a resumed run), it first keeps the longest prefix of complete lines that
-the caller accepts and cuts off the rest (a half-written last line, or damage), so the file
-holds only whole records again. :class:`JsonlDetectionSink` is the
+Opened to ``append`` (a resumed run), it first repairs what a crash leaves — a half-written or
+garbled *last* line is cut off — and refuses anything else that is damaged (a line that is
+not a record, with more lines after it) with an error naming the line, instead of dropping
+it. The caller may also end the kept part at a valid line (``keep``: a resumed run's
+warnings after its last record, which it writes again). :class:`JsonlDetectionSink` is the
 :class:`~lcfusion.core.ports.DetectionSink` over such a file, writing each
 :class:`~lcfusion.core.frames.FrameRecord` in the schema of
 :mod:`lcfusion.adapters.formats.records`; :func:`read_json_lines` reads one back.
@@ -36,7 +38,8 @@ __all__ = [
 #: file's complete lines (see :class:`JsonLinesFile`) and adds after them.
 OpenMode = Literal["replace", "append"]
 
-#: A test a kept line must pass on ``append``; the first line failing it ends the kept part.
+#: A test of one line's object on ``append``: ``check`` (a line failing it is damage) or
+#: ``keep`` (the first line failing it ends the kept part).
 LineCheck = Callable[[dict[str, Any]], bool]
 
 
@@ -44,47 +47,71 @@ def _accept_any(_document: dict[str, Any]) -> bool:
     return True
 
 
+def _line_object(line: bytes) -> dict[str, Any] | None:
+    """The line's JSON object, or ``None`` when it is not one (or not a whole line)."""
+    if not line.endswith(b"\n"):
+        return None
+    try:
+        document = json.loads(line)
+    except ValueError:
+        return None
+    return document if isinstance(document, dict) else None
+
+
 class JsonLinesFile:
     """An append-only JSON Lines file.
 
     Args:
         path: the file (its folder is created).
-        mode: ``"replace"`` truncates (or creates) it; ``"append"`` keeps every complete line
-            up to the first that is not a JSON object passing ``check`` (or not ended by a
-            newline), cuts off everything from there, and appends after the kept lines.
-        check: on ``append``, which complete objects count as records (default: any).
+        mode: ``"replace"`` truncates (or creates) it; ``"append"`` keeps the complete
+            records (see the module docstring) and appends after them.
+        check: on ``append``, what a line must be to count as a record (default: any
+            object); a line failing it, or not JSON, is damage.
+        keep: on ``append``, the kept part ends before the first record failing this.
 
     Attributes:
         last: on ``append``, the last kept object, or ``None``.
 
     Raises:
-        FormatError: the file cannot be opened or written.
+        FormatError: the file cannot be opened or written; on ``append``, a damaged line
+            that is not the last (naming it).
     """
 
-    def __init__(self, path: Path, mode: OpenMode, check: LineCheck | None = None) -> None:
+    def __init__(
+        self,
+        path: Path,
+        mode: OpenMode,
+        check: LineCheck | None = None,
+        keep: LineCheck | None = None,
+    ) -> None:
         self.path = path
         self.last: dict[str, Any] | None = None
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             if mode == "append" and path.exists():
-                self._keep_complete_lines(check if check is not None else _accept_any)
+                self._keep_records(check or _accept_any, keep or _accept_any)
             self._handle: IO[str] | None = path.open(
                 "a" if mode == "append" else "w", encoding="utf-8"
             )
         except OSError as err:
             raise FormatError(f"cannot open {path} for writing: {err.strerror}") from err
 
-    def _keep_complete_lines(self, check: LineCheck) -> None:
+    def _keep_records(self, check: LineCheck, keep: LineCheck) -> None:
         data = self.path.read_bytes()
+        lines = data.splitlines(keepends=True)
         good_end = 0
-        for line in data.splitlines(keepends=True):
-            if not line.endswith(b"\n"):
-                break
-            try:
-                document = json.loads(line)
-            except ValueError:
-                break
-            if not isinstance(document, dict) or not check(document):
+        for number, line in enumerate(lines, start=1):
+            document = _line_object(line)
+            if document is None or not check(document):
+                if number < len(lines):
+                    raise FormatError(
+                        f"{self.path}: line {number} is damaged ({_damage(line, document)}) "
+                        f"and {len(lines) - number} more lines follow it; --resume repairs "
+                        "only a damaged last line: keep the lines before it (or move the "
+                        "folder away) and run again"
+                    )
+                break  # a half-written or garbled last line: what a crash leaves
+            if not keep(document):
                 break
             good_end += len(line)
             self.last = document
@@ -124,7 +151,8 @@ class JsonlDetectionSink:
         path: the ``detections.jsonl`` file.
         mode: ``"replace"`` or ``"append"`` (resume: keeps the complete records; see
             :class:`JsonLinesFile`).
-        check: on ``append``, which kept objects count as records (default: any).
+        check: on ``append``, what a line must be to count as a record (default: any
+            object; a line failing it is damage, see :class:`JsonLinesFile`).
     """
 
     def __init__(self, path: Path, mode: OpenMode = "replace", check: LineCheck | None = None):
@@ -149,6 +177,10 @@ class JsonlDetectionSink:
         self._file.close()
 
 
+def _is_warning(document: dict[str, Any]) -> bool:
+    return isinstance(document.get("kind"), str) and "message" in document
+
+
 class WarningLog:
     """``warnings.jsonl``: one line per message or frame a run could not use, and why.
 
@@ -167,15 +199,15 @@ class WarningLog:
     def __init__(
         self, path: Path, mode: OpenMode = "replace", through_index: int | None = None
     ) -> None:
-        check: LineCheck | None = None
+        keep: LineCheck | None = None
         if through_index is not None:
             last = through_index
 
-            def check(document: dict[str, Any]) -> bool:
+            def keep(document: dict[str, Any]) -> bool:
                 index = document.get("index")
                 return isinstance(index, int) and index <= last
 
-        self._file = JsonLinesFile(path, mode, check)
+        self._file = JsonLinesFile(path, mode, _is_warning, keep)
         self.counts: Counter[str] = Counter()
 
     @property
@@ -200,6 +232,14 @@ class WarningLog:
     def close(self) -> None:
         """Flush, ``fsync`` and close the file."""
         self._file.close()
+
+
+def _damage(line: bytes, document: dict[str, Any] | None) -> str:
+    if not line.endswith(b"\n"):
+        return "no newline"
+    if document is None:
+        return "not a JSON object"
+    return "not a record of this file"
 
 
 def read_json_lines(path: Path) -> Iterator[dict[str, Any]]:
