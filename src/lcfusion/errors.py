@@ -35,6 +35,7 @@ __all__ = [
     "VotingError",
     "WorkerError",
     "describe_validation_error",
+    "describe_yaml_error",
 ]
 
 #: A rejected value's ``repr`` is cut to this many characters in messages (a model-level
@@ -141,3 +142,15 @@ def describe_validation_error(err: ValidationError) -> str:
             got = f" (got {value})"
         parts.append(f"field '{where}': {message}{got}")
     return "; ".join(parts)
+
+
+def describe_yaml_error(err: Exception) -> str:
+    """A YAML parser's error on one line: ``line L, column C: problem`` (PyYAML's own
+    message spans several lines, with a copy of the offending text)."""
+    problem = getattr(err, "problem", None)
+    mark = getattr(err, "problem_mark", None)
+    if problem is None:
+        return " ".join(str(err).split())
+    where = "" if mark is None else f"line {mark.line + 1}, column {mark.column + 1}: "
+    context = getattr(err, "context", None)
+    return f"{where}{problem}" + (f" ({context})" if context else "")

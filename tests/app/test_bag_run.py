@@ -126,18 +126,26 @@ def test_other_encodings_run_end_to_end(tmp_path: Path, encoding: str) -> None:
 
 
 def test_image_size_disagreeing_with_camera_info_is_warned_per_pair(tmp_path: Path) -> None:
-    bag = write_scene_bag(tmp_path / "s.bag", n_scans=3, image_size=(160, 120))
+    bag = write_scene_bag(tmp_path / "s.bag", n_scans=4, image_size=(160, 120))
     out = tmp_path / "out"
-    summary = _run_carton(bag.path, BagRunOptions(out_dir=out))
-    assert summary.warnings == {"image_size_mismatch": 3}
-    assert summary.frames_processed == 0
+    with pytest.raises(BagError, match=r"not one frame .* \{'image_size_mismatch': 4\}"):
+        _run_carton(bag.path, BagRunOptions(out_dir=out))
+    summary = _summary(out)
+    assert (summary["status"], summary["frames_processed"]) == ("failed", 0)
+    assert summary["warnings"] == {"image_size_mismatch": 4}
     assert "160x120 but camera_info says 320x240" in (out / "warnings.jsonl").read_text()
+
+
+def test_a_bag_with_some_usable_frames_is_complete(tmp_path: Path) -> None:
+    bag = write_scene_bag(tmp_path / "s.bag", n_scans=4, corrupt_image_at=2, compressed=True)
+    summary = _run_carton(bag.path, BagRunOptions(out_dir=tmp_path / "out"))
+    assert (summary.status, summary.frames_processed) == ("complete", 3)
 
 
 def test_missing_tf_needs_an_extrinsic(tmp_path: Path) -> None:
     bag = write_scene_bag(tmp_path / "t.bag", n_scans=3, with_tf=False)
-    first = _run_carton(bag.path, BagRunOptions(out_dir=tmp_path / "a"))
-    assert first.warnings == {"no_extrinsic": 3}
+    with pytest.raises(BagError, match=r"not one frame .* \{'no_extrinsic': 3\}"):
+        _run_carton(bag.path, BagRunOptions(out_dir=tmp_path / "a"))
     second = _run_carton(bag.path, BagRunOptions(out_dir=tmp_path / "b", extrinsic=EXTRINSIC))
     assert second.label_counts == {"carton": 3}
 

@@ -8,7 +8,7 @@ import pytest
 from tests.fakes import FakeClassifier
 
 from lcfusion.app.bootstrap import build_classifier, build_pipeline
-from lcfusion.app.config import DetectorConfig, ModelConfig, load_detector_config
+from lcfusion.app.config import DetectorConfig, ModelConfig, load_config, load_detector_config
 from lcfusion.core.clustering import SelectionMode
 from lcfusion.core.types import CameraModel, Extrinsic, Prediction
 from lcfusion.core.voting import VotingScheme
@@ -100,3 +100,13 @@ def test_build_pipeline_uses_the_given_classifier_and_settings() -> None:
 def test_build_classifier_rejects_an_unknown_model() -> None:
     with pytest.raises(ClassifierError, match="unknown model 'alexnet'"):
         build_classifier(ModelConfig(name="alexnet"))
+
+
+def test_a_yaml_syntax_error_is_one_line_naming_the_line_and_column(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text("model:\n  name: x\npipeline: [1, 2\n", encoding="utf-8")
+    with pytest.raises(ConfigError) as caught:
+        load_config(path, DetectorConfig)
+    message = str(caught.value)
+    assert "\n" not in message
+    assert message.startswith(f"config file {path} is not valid YAML: line 4, column 1: ")

@@ -10,13 +10,22 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lcfusion.core.geometry import (
+    CORNER_SCALE_RANGE,
+    corner_distortion_scale,
     distortion_valid_radius,
     laser_to_camera,
     optical_from_thesis,
     project_points,
     scan_to_points,
 )
-from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, ProjectionConvention, Transform3D
+from lcfusion.core.types import (
+    CameraModel,
+    DistortionModel,
+    Extrinsic,
+    LaserScan,
+    ProjectionConvention,
+    Transform3D,
+)
 
 CAMERA = CameraModel.from_intrinsics(500.0, 510.0, 300.0, 250.0, 640, 480)
 #: Laser frame (X fwd, Y left, Z up) → optical frame (Z fwd, X right, Y down), camera 0.2 m up.
@@ -139,3 +148,37 @@ def test_points_inside_the_view_frustum_project_inside_the_image(
     u, v = projection.uv_px[0]
     assert 0 <= u < 640
     assert 0 <= v < 480
+
+
+def _camera_with(distortion: list[float], model: str = "plumb_bob") -> CameraModel:
+    return CameraModel(
+        np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]),
+        np.asarray(distortion, dtype=np.float64),
+        640,
+        480,
+        distortion_model=DistortionModel(model),
+    )
+
+
+def test_corner_distortion_scale_is_the_radial_factor_at_the_farthest_corner() -> None:
+    r = math.hypot(320 / 500, 240 / 500)  # 0.8
+    assert corner_distortion_scale(_camera_with([])) == 1.0
+    assert corner_distortion_scale(_camera_with([-0.3, 0.1, 0, 0, 0])) == pytest.approx(
+        1 - 0.3 * r**2 + 0.1 * r**4
+    )
+    assert corner_distortion_scale(_camera_with([50, 0, 0, 0, 0])) == pytest.approx(33.0)
+    rational = [20.0, 1.0, 0, 0, 0, 20.5, 2.0, 0]
+    expected = (1 + 20 * r**2 + r**4) / (1 + 20.5 * r**2 + 2 * r**4)
+    assert corner_distortion_scale(_camera_with(rational, "rational_polynomial")) == pytest.approx(
+        expected
+    )
+    theta = math.atan(r)
+    fisheye = corner_distortion_scale(_camera_with([0.1, 0, 0, 0], "equidistant"))
+    assert fisheye == pytest.approx(theta * (1 + 0.1 * theta**2) / r)
+
+
+def test_real_lenses_lie_inside_the_corner_scale_range_and_a_typo_outside() -> None:
+    low, high = CORNER_SCALE_RANGE
+    for distortion in ([-0.3, 0.1, 0, 0, 0], [0.11418155, 0.19343114, -0.0027, 0.0037, -1.0954]):
+        assert low <= corner_distortion_scale(_camera_with(distortion)) <= high
+    assert corner_distortion_scale(_camera_with([50, 0, 0, 0, 0])) > high

@@ -214,7 +214,7 @@ def test_board_extrinsic_and_overlay_on_acfr(
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
-        (["calibrate", "camera", "missing.png", "--pattern", "9x6"], "at least 3 images"),
+        (["calibrate", "camera", "missing.png", "--pattern", "9x6"], "missing.png does not exist"),
         (["calibrate", "camera", "a.png", "--pattern", "nine"], "pattern must be COLSxROWS"),
         (["calibrate", "extrinsic", "--pairs", "p.txt"], "need --camera"),
         (

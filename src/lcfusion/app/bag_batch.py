@@ -214,7 +214,7 @@ def is_complete(folder: Path) -> bool:
     """Whether ``folder`` holds a finished run (its ``summary.json`` says ``complete``)."""
     try:
         summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return False
     return isinstance(summary, dict) and summary.get("status") == "complete"
 

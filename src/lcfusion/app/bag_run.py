@@ -51,7 +51,7 @@ from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.ports import DetectionSink, FrameDetector, ResultRecorder
 from lcfusion.core.sync import SyncConfig
 from lcfusion.core.types import CameraModel, Extrinsic, UInt8Image
-from lcfusion.errors import BagError, ConfigError, LcfusionError
+from lcfusion.errors import BagError, ConfigError, FormatError, LcfusionError
 
 __all__ = [
     "DEFAULT_SYNC",
@@ -366,7 +366,27 @@ class _Run:
                 return "complete"
         if not frames.truncated:
             self._check_resumed_records(self.candidates)
+            self._check_some_frame_used()
         return "truncated" if frames.truncated else "complete"
+
+    def _check_some_frame_used(self) -> None:
+        """A whole run in detection mode over a bag with scans must use at least one pair.
+
+        Raises:
+            BagError: not one frame could be used (no pair, or every pair warned about).
+        """
+        frames, gate = self.parts.frames, self.parts.gate
+        report = frames.sync_report
+        whole = gate.window == IndexWindow() and gate.resume_after < 0
+        if not (whole and frames.camera_mode and self.frames_this_run == 0 and report.scans_seen):
+            return
+        raise BagError(
+            f"not one frame of {frames.reader.path} could be used: {report.pairs} of "
+            f"{report.scans_seen} scans paired with an image, warnings "
+            f"{dict(sorted(self.parts.warnings.counts.items())) or '{}'} (each in "
+            f"{self.parts.warnings.path}); check the topics and the calibration, or pass "
+            "--no-camera"
+        )
 
     def _check_resumed_records(self, candidates: int) -> None:
         """A resumed run's kept records must be of candidates this run has read.
@@ -438,13 +458,20 @@ class _Run:
             return annotate_detections(frame.image, result.detections, result.clusters)
         return draw_topdown(frame.scan, result.clusters, size_px=400)
 
-    def close(self) -> None:
+    def close(self) -> LcfusionError | None:
+        """Close every output, each even if another fails; the first failure, if any."""
+        closers: list[Callable[[], None]] = [self.parts.sink.close, self.parts.warnings.close]
         if self.video is not None:
-            self.video.close()
+            closers.insert(0, self.video.close)
         if self.parts.recorder is not None:
-            self.parts.recorder.close()
-        self.parts.sink.close()
-        self.parts.warnings.close()
+            closers.insert(0, self.parts.recorder.close)
+        first: LcfusionError | None = None
+        for close in closers:
+            try:
+                close()
+            except LcfusionError as err:
+                first = first or err
+        return first
 
 
 @dataclass(frozen=True)
@@ -541,9 +568,13 @@ def run_bag(parts: BagRunParts, options: BagRunOptions, progress: bool = False) 
         raise
     finally:
         bar.close()
-        run.close()
+        closing = run.close()
         summary = _summarise(run, status, started)
-        (run.out_dir / SUMMARY_FILE).write_text(
-            json.dumps(summary.as_dict(), indent=2) + "\n", encoding="utf-8"
-        )
+        path = run.out_dir / SUMMARY_FILE
+        try:
+            path.write_text(json.dumps(summary.as_dict(), indent=2) + "\n", encoding="utf-8")
+        except OSError as err:
+            raise FormatError(f"cannot write {path}: {err.strerror or err}") from err
+        if closing is not None and sys.exc_info()[1] is None:
+            raise closing
     return summary

@@ -90,7 +90,7 @@ def _summary(folder: Path) -> BagRunSummary:
     path = folder / SUMMARY_FILE
     try:
         return BagRunSummary(**json.loads(path.read_text(encoding="utf-8")))
-    except (OSError, ValueError, TypeError) as err:
+    except (OSError, ValueError, TypeError, RecursionError) as err:
         raise ConfigError(f"{path}: not the summary of a finished window ({err})") from err
 
 

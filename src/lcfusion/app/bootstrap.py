@@ -611,6 +611,17 @@ def evaluate_bag(
 # --- 2D simulation ----------------------------------------------------------------------------
 
 
+def world_2d_spec(path: Path | None = None) -> World2DSpec:
+    """The 2D world of a YAML file, or the default one (the thesis' proof-of-concept room).
+
+    Raises:
+        ConfigError: the file cannot be read or is not a valid world.
+    """
+    from lcfusion.adapters.sim.world2d_spec import World2DSpec, load_world_spec
+
+    return load_world_spec(path) if path is not None else World2DSpec()
+
+
 def build_sim_2d(spec: World2DSpec | None = None) -> Kinematic2DSim:
     """The 2D kinematic simulator of ``spec`` (default: the thesis' proof-of-concept room).
 

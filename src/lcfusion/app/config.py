@@ -60,7 +60,7 @@ from lcfusion.app.pipeline import PipelineConfig
 from lcfusion.core.navigation import ControllerConfig
 from lcfusion.core.sync import SyncConfig
 from lcfusion.core.types import Pose2D
-from lcfusion.errors import ConfigError, describe_validation_error
+from lcfusion.errors import ConfigError, describe_validation_error, describe_yaml_error
 
 __all__ = [
     "DetectorConfig",
@@ -146,7 +146,9 @@ def load_config(path: str | Path, schema: type[SchemaT]) -> SchemaT:
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ConfigError(f"config file {file} is not valid YAML: {err}") from err
+        raise ConfigError(
+            f"config file {file} is not valid YAML: {describe_yaml_error(err)}"
+        ) from err
     if raw is None:
         raw = {}
     if not isinstance(raw, dict):

@@ -79,7 +79,7 @@ def _flat(value: object, prefix: str = "") -> dict[str, object]:
 def _read(path: Path) -> dict[str, object]:
     try:
         document = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as err:
+    except (OSError, ValueError, RecursionError) as err:
         raise ConfigError(
             f"{path}: cannot be read ({err}); --resume cannot check which run the folder "
             "holds: run again into a new --out"

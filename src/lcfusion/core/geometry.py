@@ -20,6 +20,7 @@ applied to the optical coordinates before that shift.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -39,9 +40,11 @@ from lcfusion.core.types import (
 )
 
 __all__ = [
+    "CORNER_SCALE_RANGE",
     "MIN_DEPTH_M",
     "Projection",
     "beam_table",
+    "corner_distortion_scale",
     "distortion_valid_radius",
     "is_undistorted_pinhole",
     "laser_to_camera",
@@ -171,6 +174,34 @@ def _valid_radius_cached(model: DistortionModel, coefficients: tuple[float, ...]
         distorted = r * numerator / denominator
     bad = np.flatnonzero((np.diff(distorted) <= 0.0) | ~np.isfinite(distorted[1:]))
     return float(r[bad[0]]) if bad.size else float("inf")
+
+
+#: The radial distortion scales a real lens gives its image's corners (1 = none): a strong
+#: barrel or pincushion lens stays well inside it, a typo such as k1 = 50 does not.
+CORNER_SCALE_RANGE = (0.2, 5.0)
+
+
+def corner_distortion_scale(camera: CameraModel) -> float:
+    """How much the radial distortion scales the normalised radius at the image's farthest
+    corner: r_distorted / r (1 for no distortion; the corner taken as if undistorted).
+
+    Pinhole models use OpenCV's rational radial factor, ``equidistant`` θ_d / tan θ.
+    """
+    (fx, fy, cx, cy) = (camera.fx, camera.fy, camera.cx, camera.cy)
+    w, h = camera.width_px, camera.height_px
+    r = max(math.hypot((u - cx) / fx, (v - cy) / fy) for u in (0.0, w) for v in (0.0, h))
+    if r == 0.0 or not any(float(c) for c in camera.distortion):
+        return 1.0
+    if camera.distortion_model is DistortionModel.EQUIDISTANT:
+        k1, k2, k3, k4 = (float(c) for c in camera.distortion)
+        theta = math.atan(r)
+        t2 = theta * theta
+        return theta * (1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) / r
+    k = [float(c) for c in camera.distortion] + [0.0] * (8 - camera.distortion.size)
+    r2 = r * r
+    numerator = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
+    denominator = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]))
+    return numerator / denominator if denominator != 0.0 else math.inf
 
 
 def distortion_valid_radius(camera: CameraModel) -> float:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from lcfusion.errors import FormatError
+from lcfusion.errors import FormatError, describe_yaml_error
 
 
 def read_text(file: Path, what: str) -> str:
@@ -48,7 +48,9 @@ def load_yaml_mapping(file: Path, what: str, expected: str) -> dict[object, obje
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise FormatError(f"{what} file {file} is not valid YAML: {err}") from err
+        raise FormatError(
+            f"{what} file {file} is not valid YAML: {describe_yaml_error(err)}"
+        ) from err
     if not isinstance(raw, dict):
         raise FormatError(f"{what} file {file} must hold {expected}, got {type(raw).__name__}")
     return raw

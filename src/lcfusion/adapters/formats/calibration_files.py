@@ -56,7 +56,17 @@ def read_gray(path: str | Path) -> UInt8Image:
 def detect_boards_in_files(
     paths: Sequence[str | Path], board: BoardSpec, subpix: bool = True
 ) -> list[BoardDetection]:
-    """Detect the chessboard in each image file; unreadable files become rejections."""
+    """Detect the chessboard in each image file; unreadable files become rejections.
+
+    Raises:
+        FormatError: a named file does not exist (a typo is not a rejected image).
+    """
+    missing = [str(p) for p in paths if not Path(p).is_file()]
+    if missing:
+        raise FormatError(
+            f"calibration image {missing[0]} does not exist"
+            + (f" (nor {len(missing) - 1} more)" if len(missing) > 1 else "")
+        )
     detections = []
     for path in paths:
         file = Path(path)

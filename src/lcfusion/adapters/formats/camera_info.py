@@ -29,6 +29,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
 from lcfusion.adapters.formats._io import load_yaml_mapping, write_text
+from lcfusion.core.geometry import CORNER_SCALE_RANGE, corner_distortion_scale
 from lcfusion.core.types import CameraModel, DistortionModel, FloatArray
 from lcfusion.errors import CameraModelError, FormatError, describe_validation_error
 
@@ -140,13 +141,24 @@ def load_camera_info(path: str | Path) -> CameraModel:
     Raises:
         FormatError: malformed file (see :func:`read_camera_info`).
         CameraModelError: the values are well-formed but not a valid camera (e.g. fx ≤ 0, a
-            plumb_bob model with 3 coefficients); the message names the file.
+            plumb_bob model with 3 coefficients, a distortion no lens has: one scaling the
+            image's corners outside :data:`~lcfusion.core.geometry.CORNER_SCALE_RANGE`); the
+            message names the file.
     """
     info = read_camera_info(path)
     try:
-        return info.to_camera_model()
+        camera = info.to_camera_model()
     except CameraModelError as err:
         raise CameraModelError(f"camera_info file {path}: {err}") from err
+    scale = corner_distortion_scale(camera)
+    low, high = CORNER_SCALE_RANGE
+    if not low <= scale <= high:
+        raise CameraModelError(
+            f"camera_info file {path}: distortion {camera.distortion.tolist()} scales the "
+            f"image's corners by {scale:.3g}x (a real lens stays within {low}-{high}x): "
+            "check the coefficients"
+        )
+    return camera
 
 
 def _default_projection(camera: CameraModel) -> FloatArray:

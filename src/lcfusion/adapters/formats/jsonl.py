@@ -14,6 +14,7 @@ warnings after its last record, which it writes again). :class:`JsonlDetectionSi
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections import Counter
@@ -53,7 +54,7 @@ def _line_object(line: bytes) -> dict[str, Any] | None:
         return None
     try:
         document = json.loads(line)
-    except ValueError:
+    except (ValueError, RecursionError):  # not JSON, or nested deeper than any record
         return None
     return document if isinstance(document, dict) else None
 
@@ -123,7 +124,10 @@ class JsonLinesFile:
         """Append one object as a line of strict JSON (no NaN) and flush it.
 
         Raises:
-            FormatError: the file was closed, or the object holds a non-finite number.
+            FormatError: the file was closed, the object holds a non-finite number, or the
+                line cannot be written (a full disk, a file size limit): the file is closed
+                then, and holds the lines before, perhaps with a part of this one (which
+                ``append`` repairs).
         """
         if self._handle is None:
             raise FormatError(f"{self.path} is closed")
@@ -131,16 +135,36 @@ class JsonLinesFile:
             line = json.dumps(document, allow_nan=False)
         except ValueError as err:
             raise FormatError(f"cannot write a record to {self.path}: {err}") from err
-        self._handle.write(line + "\n")
-        self._handle.flush()
+        try:
+            self._handle.write(line + "\n")
+            self._handle.flush()
+        except OSError as err:
+            self._abandon()
+            raise FormatError(f"cannot write {self.path}: {err.strerror or err}") from err
+
+    def _abandon(self) -> None:
+        """Close after a failed write, dropping what could not be written."""
+        handle, self._handle = self._handle, None
+        if handle is not None:
+            with contextlib.suppress(OSError):  # its buffer fails to flush once more
+                handle.close()
 
     def close(self) -> None:
-        """Flush, ``fsync`` and close the file (idempotent)."""
+        """Flush, ``fsync`` and close the file (idempotent).
+
+        Raises:
+            FormatError: the last lines cannot be written.
+        """
         if self._handle is None:
             return
-        handle, self._handle = self._handle, None
-        handle.flush()
-        os.fsync(handle.fileno())
+        handle = self._handle
+        try:
+            handle.flush()
+            os.fsync(handle.fileno())
+        except OSError as err:
+            self._abandon()
+            raise FormatError(f"cannot write {self.path}: {err.strerror or err}") from err
+        self._handle = None
         handle.close()
 
 
@@ -252,7 +276,7 @@ def read_json_lines(path: Path) -> Iterator[dict[str, Any]]:
                 continue
             try:
                 document = json.loads(line)
-            except ValueError:
+            except (ValueError, RecursionError):
                 continue
             if isinstance(document, dict):
                 yield document

@@ -32,8 +32,9 @@ from lcfusion.errors import FormatError, ScanError, describe_validation_error
 __all__ = ["load_scan_json", "parse_scan_json", "save_scan_json", "scan_to_json_dict"]
 
 
+# Strict: JSON numbers only, so `true` is not a range of 1 m nor "1.5" a number.
 class _Stamp(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     secs: int | None = None
     nsecs: int | None = None
@@ -49,14 +50,14 @@ class _Stamp(BaseModel):
 
 
 class _Header(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="ignore", strict=True)
 
     stamp: float | _Stamp = 0.0
     frame_id: str = "laser"
 
 
 class _ScanJson(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="ignore", strict=True)
 
     header: _Header = _Header()
     angle_min: float
@@ -146,6 +147,8 @@ def load_scan_json(path: str | Path) -> LaserScan:
         data = json.loads(text)
     except json.JSONDecodeError as err:
         raise FormatError(f"scan file {file} is not valid JSON: {err}") from err
+    except RecursionError as err:
+        raise FormatError(f"scan file {file} nests its JSON too deeply to be a scan") from err
     return parse_scan_json(data, f"scan file {file}")
 
 

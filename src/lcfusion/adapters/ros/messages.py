@@ -43,6 +43,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lcfusion.adapters.formats.image import encode_image_rgb
+from lcfusion.adapters.formats.image_header import (
+    HEADER_BYTES,
+    check_pixel_limit,
+    encoded_image_size,
+)
 from lcfusion.core.tf_tree import normalise_frame
 from lcfusion.core.types import (
     CameraModel,
@@ -66,6 +71,7 @@ __all__ = [
     "camera_from_msg",
     "camera_to_msg",
     "compressed_image_from_msg",
+    "compressed_image_size",
     "compressed_image_to_msg",
     "detections_to_markers",
     "image_from_msg",
@@ -269,11 +275,19 @@ def image_from_msg(msg: RosMessage) -> UInt8Image:
     return rgb
 
 
+def compressed_image_size(msg: RosMessage) -> tuple[int, int] | None:
+    """``(width, height)`` of a ``sensor_msgs/CompressedImage`` from its payload's header
+    (nothing decoded), or ``None`` when the header does not say."""
+    return encoded_image_size(bytes(_octets(msg.data)[:HEADER_BYTES]))
+
+
 def compressed_image_from_msg(msg: RosMessage) -> UInt8Image:
     """``sensor_msgs/CompressedImage`` (JPEG or PNG) → RGB uint8 (H, W, 3).
 
     Raises:
-        ImageError: a depth payload (``compressedDepth``) or one that does not decode.
+        ImageError: a depth payload (``compressedDepth``), one whose header claims more
+            than :data:`~lcfusion.adapters.formats.image_header.MAX_IMAGE_PIXELS` pixels,
+            or one that does not decode.
     """
     import cv2
 
@@ -281,12 +295,14 @@ def compressed_image_from_msg(msg: RosMessage) -> UInt8Image:
     if "compresseddepth" in fmt.lower().replace(" ", ""):
         raise ImageError(f"compressed depth images are not colour images (format '{fmt}')")
     data = _octets(msg.data)
-    bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    source = f"compressed image (format '{fmt}', {data.size} bytes) stamped {stamp_of(msg):.6f} s"
+    check_pixel_limit(bytes(data[:HEADER_BYTES]), source)
+    try:
+        bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    except cv2.error as err:
+        raise ImageError(f"{source} could not be decoded: {err.msg.strip()}") from err
     if bgr is None:
-        raise ImageError(
-            f"compressed image (format '{fmt}', {data.size} bytes) stamped "
-            f"{stamp_of(msg):.6f} s could not be decoded"
-        )
+        raise ImageError(f"{source} could not be decoded")
     return np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
 
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from lcfusion.adapters.ros.messages import (
     camera_from_msg,
     compressed_image_from_msg,
+    compressed_image_size,
     image_from_msg,
     scan_from_msg,
     stamp_of,
@@ -35,7 +36,7 @@ from lcfusion.adapters.rosbag.reader import COMPRESSED_IMAGE_TYPE, BagMessage, B
 from lcfusion.core.frames import SensorFrame
 from lcfusion.core.sync import StreamSynchronizer, SyncConfig, SyncReport
 from lcfusion.core.tf_tree import TfTree
-from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, UInt8Image
+from lcfusion.core.types import CameraModel, Extrinsic, LaserScan
 from lcfusion.errors import BagError, LcfusionError
 
 __all__ = ["BagFrames", "FrameCandidate", "WarningCallback"]
@@ -207,13 +208,17 @@ class BagFrames:
         try:
             decoded = message.decode()
             if message.msgtype == COMPRESSED_IMAGE_TYPE:
+                # Its header gives the size before decoding: a mismatch costs no decoding.
+                size = compressed_image_size(decoded)
+                if size is not None and self._checked_camera(size, stamp, message.topic) is None:
+                    return None
                 image = compressed_image_from_msg(decoded)
             else:
                 image = image_from_msg(decoded)
         except LcfusionError as err:
             self._warn("bad_image", str(err), stamp, message.topic)
             return None
-        camera = self._checked_camera(image, stamp, message.topic)
+        camera = self._checked_camera((image.shape[1], image.shape[0]), stamp, message.topic)
         if camera is None:
             return None
         extrinsic = self._extrinsic
@@ -226,16 +231,18 @@ class BagFrames:
         return SensorFrame(scan.stamp_s, scan, image, stamp, camera=camera, extrinsic=extrinsic)
 
     def _checked_camera(
-        self, image: UInt8Image, stamp_s: float | None, topic: str
+        self, size: tuple[int, int], stamp_s: float | None, topic: str
     ) -> CameraModel | None:
+        """The camera model if it is known and ``size`` (width, height) is its size, else a
+        warning and ``None``."""
         camera = self.camera
         if camera is None:
             self._warn("no_camera_info", "no camera_info received yet", stamp_s, topic)
             return None
-        if image.shape[0] != camera.height_px or image.shape[1] != camera.width_px:
+        if size != (camera.width_px, camera.height_px):
             self._warn(
                 "image_size_mismatch",
-                f"image is {image.shape[1]}x{image.shape[0]} but camera_info says "
+                f"image is {size[0]}x{size[1]} but camera_info says "
                 f"{camera.width_px}x{camera.height_px}",
                 stamp_s,
                 topic,

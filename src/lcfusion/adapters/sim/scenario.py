@@ -31,7 +31,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from lcfusion.core.types import FloatArray
-from lcfusion.errors import ScenarioError, describe_validation_error
+from lcfusion.errors import ScenarioError, describe_validation_error, describe_yaml_error
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -493,7 +493,7 @@ def load_scenario(
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as err:
-        msg = f"scenario {path} is not valid YAML: {err}"
+        msg = f"scenario {path} is not valid YAML: {describe_yaml_error(err)}"
         raise ScenarioError(msg) from err
     return parse_scenario(
         data, base_dir=path.resolve().parent, source=str(path), goal_optional=goal_optional

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from lcfusion.adapters.sim.kinematic2d import LabelledObject, World2D
 from lcfusion.core.types import Pose2D
-from lcfusion.errors import ConfigError, describe_validation_error
+from lcfusion.errors import ConfigError, describe_validation_error, describe_yaml_error
 
 __all__ = ["LabelledObjectSpec", "World2DSpec", "load_world_spec"]
 
@@ -68,6 +68,27 @@ class World2DSpec(BaseModel):
             walls = [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
         return World2D.from_shapes(self.circles, boxes, walls, objects)
 
+    def blocked_at(self, x_m: float, y_m: float) -> str | None:
+        """Why the robot's disc cannot stand at ``(x_m, y_m)`` (world frame, metres), or
+        ``None`` where it fits: outside the room, or overlapping a box, circle or object."""
+        r = self.robot_radius_m
+        if self.room is not None:
+            x0, y0, x1, y1 = self.room
+            if not (x0 + r <= x_m <= x1 - r and y0 + r <= y_m <= y1 - r):
+                return f"outside the room [{x0}, {y0}, {x1}, {y1}] (less the robot's {r} m)"
+        for cx, cy, w, h, yaw_deg in self.boxes:
+            c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+            u = c * (x_m - cx) + s * (y_m - cy)
+            v = -s * (x_m - cx) + c * (y_m - cy)
+            if abs(u) < w / 2 + r and abs(v) < h / 2 + r:
+                return f"within the robot's {r} m of the box at ({cx}, {cy})"
+        discs = [(x, y, rad, "circle") for x, y, rad in self.circles]
+        discs += [(o.x_m, o.y_m, o.radius_m, f"object '{o.label}'") for o in self.objects]
+        for x, y, radius, what in discs:
+            if math.hypot(x_m - x, y_m - y) < radius + r:
+                return f"within the robot's {r} m of the {what} at ({x}, {y})"
+        return None
+
     def start_pose(self) -> Pose2D:
         """The start pose (radians)."""
         x, y, theta_deg = self.start
@@ -83,8 +104,12 @@ def load_world_spec(path: Path) -> World2DSpec:
     """
     try:
         raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"cannot read world file {path}: {err}") from err
+    except OSError as err:
+        raise ConfigError(f"cannot read world file {path}: {err.strerror or err}") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(
+            f"world file {path} is not valid YAML: {describe_yaml_error(err)}"
+        ) from err
     try:
         return World2DSpec.model_validate(raw if raw is not None else {})
     except ValidationError as err:

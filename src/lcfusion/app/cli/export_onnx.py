@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
-from lcfusion.errors import ClassifierError
+from lcfusion.errors import ClassifierError, ConfigError
 
 __all__ = ["export_onnx_command", "register"]
 
@@ -46,6 +47,10 @@ def export_onnx_command(args: argparse.Namespace) -> int:
     """Export ``args.model`` to ``args.out``; 0 on success, 1 when ``--check`` fails."""
     from lcfusion.adapters.classifiers.catalog import builtin_spec
 
+    if not (math.isfinite(args.tolerance) and args.tolerance >= 0.0):
+        raise ConfigError(
+            f"--tolerance must be a probability difference >= 0, got {args.tolerance}"
+        )
     spec = builtin_spec(args.model)  # checks the name before the heavy imports
     preprocessing = None if args.resize is None else spec.preprocessing.with_resize(args.resize)
 

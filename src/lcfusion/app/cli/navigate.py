@@ -40,8 +40,7 @@ def register(subparsers: Any) -> None:
 
 def navigate_2d_command(args: argparse.Namespace) -> int:
     """Run the mission; exit code 0 when the goal was reached, 1 otherwise."""
-    from lcfusion.adapters.sim.world2d_spec import load_world_spec
-    from lcfusion.app.bootstrap import build_oracle_2d, build_sim_2d
+    from lcfusion.app.bootstrap import build_oracle_2d, build_sim_2d, world_2d_spec
     from lcfusion.app.mission import InterestConfig
     from lcfusion.app.navigate2d import run_navigate_2d
     from lcfusion.errors import ConfigError
@@ -50,8 +49,15 @@ def navigate_2d_command(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"need a finite --dwell >= 0 and --timeout > 0, got {args.dwell}, {args.timeout}"
         )
-    sim = build_sim_2d(load_world_spec(args.world) if args.world is not None else None)
+    spec = world_2d_spec(args.world)
     x, y, theta_deg = args.goal
+    if not all(math.isfinite(v) for v in args.goal):
+        raise ConfigError(f"--goal must be three finite numbers, got {args.goal}")
+    blocked = spec.blocked_at(x, y)
+    if blocked is not None:
+        world = args.world if args.world is not None else "the default world"
+        raise ConfigError(f"--goal ({x}, {y}) is {blocked} in {world}: the robot cannot reach it")
+    sim = build_sim_2d(spec)
     result = run_navigate_2d(
         args.out,
         sim,

@@ -1,5 +1,6 @@
-"""``detect-bag`` killed with SIGKILL anywhere, then ``--resume``d, writes what one whole run
-writes: the same records (timings aside) and the same warnings, each once."""
+"""``detect-bag`` killed with SIGKILL anywhere, or stopped by a full disk, then ``--resume``d,
+writes what one whole run writes: the same records (timings aside) and the same warnings,
+each once."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import dataclasses
 import json
 import os
 import random
+import resource
 import signal
 import subprocess
 import sys
@@ -99,7 +101,7 @@ def test_a_run_killed_anywhere_and_resumed_is_the_whole_run(
     assert result.returncode == 0, result.stderr
     assert _records(out) == _records(whole)
     warnings = (whole / "warnings.jsonl").read_text(encoding="utf-8")
-    assert warnings.count("\n") == 16
+    assert warnings.count("\n") == 15
     assert (out / "warnings.jsonl").read_text(encoding="utf-8") == warnings
     assert json.loads((out / "summary.json").read_text())["status"] == "complete"
 
@@ -123,3 +125,35 @@ def test_a_run_in_windows_killed_anywhere_and_resumed_is_the_whole_run(
     assert _records(out / "long") == _records(whole)
     warnings = (whole / "warnings.jsonl").read_text(encoding="utf-8")
     assert (out / "long" / "warnings.jsonl").read_text(encoding="utf-8") == warnings
+
+
+def _file_size_limit(limit: int) -> None:
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+
+@pytest.mark.slow
+def test_a_full_disk_is_one_error_line_and_the_folder_resumes(
+    bag: Path, whole: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    result = subprocess.run(
+        _cli(str(bag), *LOCALISE, "--out", str(out)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        preexec_fn=lambda: _file_size_limit(64 * 1024),
+    )
+    assert result.returncode == 2
+    assert result.stderr == f"error: cannot write {out / 'detections.jsonl'}: File too large\n"
+    assert (out / "detections.jsonl").stat().st_size == 64 * 1024
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
+    resumed = subprocess.run(
+        _cli(str(bag), *LOCALISE, "--out", str(out), "--resume"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert _records(out) == _records(whole)
