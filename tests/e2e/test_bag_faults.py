@@ -69,6 +69,19 @@ def whole(bag: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+def _resume_to_the_whole_run(bag: Path, out: Path, whole: Path) -> None:
+    """``--resume`` the run in ``out``: it must succeed and hold the whole run's records."""
+    result = subprocess.run(
+        _cli(str(bag), *LOCALISE, "--out", str(out), "--resume"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    assert _records(out) == _records(whole)
+
+
 def _kill_after(argv: list[str], records: Path, lines: int) -> None:
     """Start ``argv`` and SIGKILL it once ``records`` holds ``lines`` lines (or it ends)."""
     process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -91,15 +104,7 @@ def test_a_run_killed_anywhere_and_resumed_is_the_whole_run(
     at = random.Random(seed).randrange(1, total)
     _kill_after(_cli(str(bag), *LOCALISE, "--out", str(out)), out / "detections.jsonl", at)
     assert 0 < _lines(out / "detections.jsonl") < total, "the kill came too late to test"
-    result = subprocess.run(
-        _cli(str(bag), *LOCALISE, "--out", str(out), "--resume"),
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr
-    assert _records(out) == _records(whole)
+    _resume_to_the_whole_run(bag, out, whole)
     warnings = (whole / "warnings.jsonl").read_text(encoding="utf-8")
     assert warnings.count("\n") == 15
     assert (out / "warnings.jsonl").read_text(encoding="utf-8") == warnings
@@ -148,12 +153,4 @@ def test_a_full_disk_is_one_error_line_and_the_folder_resumes(
     assert result.stderr == f"error: cannot write {out / 'detections.jsonl'}: File too large\n"
     assert (out / "detections.jsonl").stat().st_size == 64 * 1024
     assert json.loads((out / "summary.json").read_text())["status"] == "failed"
-    resumed = subprocess.run(
-        _cli(str(bag), *LOCALISE, "--out", str(out), "--resume"),
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert resumed.returncode == 0, resumed.stderr
-    assert _records(out) == _records(whole)
+    _resume_to_the_whole_run(bag, out, whole)
