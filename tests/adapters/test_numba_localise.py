@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,6 +18,7 @@ from tests.core.scenes import CAMERA, LASER_TO_OPTICAL, wall_segment_scan
 from tests.point_sets import GRID_POINTS, REAL_POINTS
 from tests.real_scans import real_scans
 
+from lcfusion.adapters.formats.scan_json import save_scan_json
 from lcfusion.core.clustering import ClusteringConfig, localise, scan_features
 from lcfusion.core.types import CameraModel, Cluster, Extrinsic, LaserScan
 from lcfusion.errors import ClusteringError
@@ -201,3 +205,44 @@ def test_labels_are_exact_whether_candidates_come_from_buckets_or_a_sort(eps: fl
     expected = _sklearn(features, eps, 3)
     assert expected.max() >= 5  # several clusters, so the test can fail
     np.testing.assert_array_equal(compiled_labels(features, eps, 3), expected)
+
+
+def _dense_wall(n_beams: int) -> LaserScan:
+    """Every beam on one circle 5 m round the laser: every point a neighbour of many."""
+    increment = 2 * math.pi / n_beams
+    return LaserScan(0.0, "laser", -math.pi, increment, 0.05, 30.0, np.full(n_beams, 5.0))
+
+
+def test_a_scan_beyond_the_compiled_limit_is_localised_by_numpy_with_the_same_clusters(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from lcfusion.adapters.numba_localise import localiser
+
+    scan = _dense_wall(localiser.COMPILED_MAX_BEAMS + 1)
+    expected = localise(scan)
+
+    def compiled_path(*_args: object) -> None:
+        raise AssertionError("the compiled kernel ran past its limit")
+
+    monkeypatch.setattr(localiser, "localise_translated", compiled_path)
+    _assert_same_clusters(compiled_localise(scan), expected)
+
+
+@pytest.mark.slow
+def test_the_compiled_engine_stays_within_250_mib_on_a_60000_beam_wall(tmp_path: Path) -> None:
+    path = save_scan_json(_dense_wall(60_000), tmp_path / "wall.json")
+    code = (
+        "import re, sys; from pathlib import Path; from lcfusion.app.cli import main;"
+        "code = main(sys.argv[1:]);"
+        "kib = re.search(r'VmHWM:\\s*(\\d+) kB', Path('/proc/self/status').read_text()).group(1);"
+        "print(int(kib) // 1024, code)"
+    )
+    argv = ["localise", "--scan", str(path), "--engine", "numba", "--json"]
+    result = subprocess.run(
+        [sys.executable, "-c", code, *argv], capture_output=True, text=True, check=True
+    )
+    peak_mib, exit_code = (int(v) for v in result.stdout.split()[-2:])
+    assert exit_code == 0
+    assert peak_mib <= 250  # 588 MiB before the limit; numba's own import is about 190
+    clusters = json.loads(result.stdout.splitlines()[0])["clusters"]
+    assert [c["n_points"] for c in clusters] == [60_000]

@@ -202,3 +202,38 @@ def test_bag_written_by_lcfusion_reads_in_debian_rosbag(tmp_path: Path) -> None:
     np.testing.assert_allclose(
         tf_row["translation"], LASER_TO_CAMERA.inverse().translation_m, atol=1e-12
     )
+
+
+_CONNECTIONS = """
+import sys, rosbag
+with rosbag.Bag(sys.argv[1]) as bag:
+    latching = {c.topic: c.header.get("latching", b"0").decode() for c in bag._get_connections()}
+    times = [t.to_nsec() for _, _, t in bag.read_messages()]
+print(latching["/tf_static"], latching["/scan"], min(times), len(times))
+"""
+
+
+def test_a_recording_from_time_zero_replays_with_tf_static_latched(tmp_path: Path) -> None:
+    from lcfusion.adapters.rosbag.recorder import FrameBagRecorder
+    from lcfusion.core.frames import SensorFrame
+
+    path = tmp_path / "sim.bag"
+    recorder = FrameBagRecorder(path, [LASER_TO_CAMERA.inverse()])
+    for k in range(3):  # a simulation's clock starts at 0
+        recorder.write(SensorFrame(0.1 * k, scene_scan(0.1 * k)))
+    recorder.close()
+    result = subprocess.run(
+        [str(SYSTEM_PYTHON), "-c", _CONNECTIONS, str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    tf_static, scan, first_ns, count = result.stdout.split()
+    assert (tf_static, scan) == ("1", "0")  # rosbag play publishes /tf_static latched
+    assert int(first_ns) >= 1  # rosbag play drops index entries at time 0
+    assert int(count) == 4
+    info = subprocess.run(
+        ["rosbag", "info", str(path)], capture_output=True, text=True, timeout=60, check=True
+    )
+    assert "invalid" not in info.stdout + info.stderr

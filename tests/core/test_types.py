@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lcfusion.core.types import CameraModel, LaserScan, Transform3D
+from lcfusion.core.types import MAX_BEAMS, CameraModel, LaserScan, Transform3D
 from lcfusion.errors import CameraModelError, ScanError, TransformError
 
 angles = st.floats(min_value=-math.pi, max_value=math.pi, allow_nan=False)
@@ -110,3 +110,9 @@ def test_compose_refuses_mismatched_frames() -> None:
     b = Transform3D.identity("camera", "world")
     with pytest.raises(TransformError, match="cannot compose"):
         b.compose(a)
+
+
+def test_a_scan_of_more_beams_than_any_laser_has_is_refused() -> None:
+    LaserScan(0.0, "laser", 0.0, 1e-6, 0.0, 10.0, np.ones(MAX_BEAMS))
+    with pytest.raises(ScanError, match=f"of {MAX_BEAMS + 1} beams is more than lcfusion takes"):
+        LaserScan(0.0, "laser", 0.0, 1e-6, 0.0, 10.0, np.ones(MAX_BEAMS + 1))

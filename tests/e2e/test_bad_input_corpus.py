@@ -534,6 +534,17 @@ CASES = [
         ("s.yaml", "obejcts"),
     ),
     Case(
+        "demo: a laser finer than 0.01 degrees",
+        lambda d: [
+            "demo",
+            str(_text(d, "s.yaml", "robot:\n  laser:\n    resolution_deg: 0.0001\n")),
+            "--out",
+            str(d / "demo"),
+            "--headless",
+        ],
+        ("s.yaml", "resolution_deg"),
+    ),
+    Case(
         "eval bag: missing bag", lambda d: ["eval", "bag", str(d / "absent.bag")], ("absent.bag",)
     ),
     Case(
@@ -642,11 +653,15 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 
 
 #: Runs ``lcfusion`` with the given arguments, then prints its peak memory (MiB) and exit code.
+#: The peak is the process's own (``VmHWM``, reset by ``exec``), not ``ru_maxrss``, which
+#: keeps the forking parent's size across ``exec``.
 _PEAK = """
-import resource, sys
+import re, sys
+from pathlib import Path
 from lcfusion.app.cli import main
 code = main(sys.argv[1:])
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024, code)
+kib = re.search(r"VmHWM:\\s*(\\d+) kB", Path("/proc/self/status").read_text()).group(1)
+print(int(kib) // 1024, code)
 """
 
 #: The rejected inputs that would cost the most if they were decoded before being judged.

@@ -57,6 +57,7 @@ __all__ = [
     "DEFAULT_SYNC",
     "DETECTIONS_FILE",
     "FRAMES_DIR",
+    "RUN_FILE",
     "SUMMARY_FILE",
     "WARNINGS_FILE",
     "BagRunOptions",
@@ -77,6 +78,8 @@ __all__ = [
 DETECTIONS_FILE = "detections.jsonl"
 WARNINGS_FILE = "warnings.jsonl"
 SUMMARY_FILE = "summary.json"
+#: Which bag and settings the folder's run has (:mod:`lcfusion.app.run_identity`).
+RUN_FILE = "run.json"
 FRAMES_DIR = "frames"
 #: Pairing defaults for bags: 50 ms slop, and header stamps may run up to 0.5 s out of the
 #: recording order (recorders log on arrival, drivers stamp on acquisition).
@@ -309,12 +312,23 @@ def camera_mode(reader: BagReader, selection: TopicSelection, options: BagRunOpt
 
 
 def check_out_dir(out_dir: Path, resume: bool) -> None:
-    """Refuse to start a new run over an earlier run's records unless resuming.
+    """Refuse to start a new run over an earlier run's records unless resuming, and any run
+    whose output files are links leading out of ``out_dir``.
 
     Raises:
         ConfigError: ``out_dir`` already holds a non-empty ``detections.jsonl`` and ``resume``
-            is off.
+            is off; or one of the files a run writes (records, warnings, summary, ``run.json``,
+            the frames folder) is a symbolic link to a place outside ``out_dir`` (a run would
+            write there).
     """
+    root = out_dir.resolve()
+    for name in (DETECTIONS_FILE, WARNINGS_FILE, SUMMARY_FILE, RUN_FILE, FRAMES_DIR):
+        path = out_dir / name
+        if path.is_symlink() and not path.resolve().is_relative_to(root):
+            raise ConfigError(
+                f"{path} is a link to {path.resolve()}, outside {out_dir}: lcfusion writes "
+                "only inside its output folder; remove the link or choose another --out"
+            )
     detections = out_dir / DETECTIONS_FILE
     if not resume and detections.exists() and detections.stat().st_size > 0:
         raise ConfigError(

@@ -19,13 +19,11 @@ from pathlib import Path
 
 from lcfusion import __version__
 from lcfusion.adapters.rosbag.fingerprint import BagFingerprint
-from lcfusion.app.bag_run import DETECTIONS_FILE, BagRunOptions, IndexWindow
+from lcfusion.app.bag_run import DETECTIONS_FILE, RUN_FILE, BagRunOptions, IndexWindow
 from lcfusion.app.config import DetectorConfig
 from lcfusion.errors import ConfigError
 
-__all__ = ["RUN_FILE", "claim_out_dir", "run_settings", "verify_run"]
-
-RUN_FILE = "run.json"
+__all__ = ["claim_out_dir", "run_settings", "verify_run"]
 
 
 def run_settings(

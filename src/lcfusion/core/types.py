@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from lcfusion.errors import CameraModelError, ImageError, ScanError, TransformError
 
 __all__ = [
+    "MAX_BEAMS",
     "BoolArray",
     "BoxProposal",
     "CameraModel",
@@ -75,6 +76,11 @@ def _readonly(array: NDArray[np.generic]) -> NDArray[np.generic]:
     return array
 
 
+#: The most beams a :class:`LaserScan` may have: far above any 2D laser (a few thousand), low
+#: enough that a scan's arrays stay a few tens of MB.
+MAX_BEAMS = 1_000_000
+
+
 @dataclass(frozen=True, eq=False)
 class LaserScan:
     """One planar laser scan, as ``sensor_msgs/LaserScan``.
@@ -107,6 +113,11 @@ class LaserScan:
         ranges = np.asarray(self.ranges_m, dtype=np.float64).reshape(-1)
         if ranges.size == 0:
             raise ScanError("a LaserScan needs at least one range, got an empty ranges array")
+        if ranges.size > MAX_BEAMS:
+            raise ScanError(
+                f"a LaserScan of {ranges.size} beams is more than lcfusion takes ({MAX_BEAMS}; "
+                "a 2D laser has a few thousand)"
+            )
         if np.ndim(self.ranges_m) != 1:
             raise ScanError(
                 f"ranges_m must be one-dimensional, got shape {np.shape(self.ranges_m)}"

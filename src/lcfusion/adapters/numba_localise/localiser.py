@@ -1,5 +1,7 @@
 """The compiled localiser: :func:`lcfusion.core.clustering.localise`'s clusters, from numba loops.
 
+Scans of more than :data:`COMPILED_MAX_BEAMS` beams go to numpy's engine instead.
+
 ``compiled_localise`` has ``localise``'s signature and returns the same clusters: the same
 members, labels, order and summaries, bit for bit. In the common case — ``backend="fast"``,
 a translation-only extrinsic (the thesis'), no camera or an undistorted one — one compiled
@@ -25,6 +27,7 @@ from lcfusion.core.clustering import (
     ClusterTable,
     cluster_labels,
     clusters_from_table,
+    localise,
     scan_bearing_order,
     scan_features,
 )
@@ -55,7 +58,12 @@ from .kernels import (
     summarise,
 )
 
-__all__ = ["compiled_labels", "compiled_localise"]
+__all__ = ["COMPILED_MAX_BEAMS", "compiled_labels", "compiled_localise"]
+
+#: Scans of more beams than this are localised by numpy's engine (the same clusters): the
+#: compiled DBSCAN keeps every candidate pair, which grows with the square of the points that
+#: lie close together (60 000 beams on one wall: about 600 MB), numpy's stays linear.
+COMPILED_MAX_BEAMS = 20_000
 
 _NO_INTRINSICS = np.zeros(6)
 _NO_UV = np.zeros((0, 2))
@@ -167,6 +175,8 @@ def compiled_localise(
         ClusteringError: for invalid DBSCAN parameters or an unknown feature set.
     """
     config = config if config is not None else DEFAULT_CLUSTERING
+    if scan.n_beams > COMPILED_MAX_BEAMS:
+        return localise(scan, extrinsic, camera, config, z_m)
     key = (extrinsic, camera, config, scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams)
     if _last_set_up and _last_set_up[0].key == key:  # compared by identity first
         set_up = _last_set_up[0]

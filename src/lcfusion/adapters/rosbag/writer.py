@@ -3,7 +3,8 @@
 :data:`BAG_FORMATS` names what :class:`BagWriter` writes:
 
 * ``ros1``: a ROS 1 (v2.0) ``.bag`` file (``rosbags.rosbag1.Writer``) with the Noetic message
-  definitions embedded, read by ``rosbag``, ``rqt_bag`` and
+  definitions embedded, ``/tf_static`` latched (``latching=1``, so ``rosbag play`` publishes
+  it latched), read by ``rosbag``, ``rqt_bag`` and
   :class:`~lcfusion.adapters.rosbag.reader.BagReader`;
 * ``ros2-sqlite`` / ``ros2-mcap``: a rosbag2 folder (``rosbags.rosbag2.Writer``, metadata
   version 9) holding ``metadata.yaml`` and one ``<folder>.db3`` (SQLite) or ``<folder>.mcap``
@@ -14,8 +15,9 @@ Messages are built by the one message layer (:mod:`lcfusion.adapters.ros.message
 typestore of the format (:class:`~lcfusion.adapters.rosbag.typestore.TypestoreTypes` renames
 the few ROS 1 fields ROS 2 spells differently). Each ``write_*`` method takes the header stamp
 in seconds; the log (record) time defaults to the stamp and can be set apart with
-``log_time_s`` (to write out-of-order recordings). ROS 1 header sequence numbers count per
-topic from 0 (ROS 2 headers have none).
+``log_time_s`` (to write out-of-order recordings); a log time of 0 (a simulation's first
+instant) is written as 1 ns, since ``rosbag play`` refuses index entries at time 0. ROS 1
+header sequence numbers count per topic from 0 (ROS 2 headers have none).
 """
 
 from __future__ import annotations
@@ -158,17 +160,20 @@ class BagWriter:
             data = self._store.serialize_cdr(message, msgtype)
         else:
             data = self._store.serialize_ros1(message, msgtype)
-        self._writer.write(self._connections[key], round(log_time_s * 1e9), data)
+        # ROS 1's rosbag drops index entries at time 0 ("contains invalid time"): the earliest
+        # log time written is 1 ns.
+        self._writer.write(self._connections[key], max(1, round(log_time_s * 1e9)), data)
 
     def _add_connection(self, topic: str, msgtype: str) -> Connection:
-        """A connection embedding the definition of ``msgtype`` (latched QoS for ``/tf_static``
-        on ROS 2)."""
+        """A connection embedding the definition of ``msgtype``, ``/tf_static`` latched
+        (transient-local QoS on ROS 2, ``latching=1`` on ROS 1)."""
         if isinstance(self._writer, rosbag2.Writer):
             qos = (_LATCHED_QOS,) if topic in _LATCHED_TOPICS else ()
             return self._writer.add_connection(
                 topic, msgtype, typestore=self._store, offered_qos_profiles=qos
             )
-        return self._writer.add_connection(topic, msgtype, typestore=self._store)
+        latching = 1 if topic in _LATCHED_TOPICS else None  # rosbag play latches it again
+        return self._writer.add_connection(topic, msgtype, typestore=self._store, latching=latching)
 
     def write_scan(
         self, scan: LaserScan, topic: str = "/scan", log_time_s: float | None = None

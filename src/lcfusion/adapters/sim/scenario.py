@@ -215,7 +215,8 @@ class LaserSpec(_Strict):
     x_m: float = 0.1
     height_m: Positive = 0.3
     fov_deg: Annotated[float, Field(gt=0.0, le=360.0)] = 180.0
-    resolution_deg: Annotated[float, Field(gt=0.0, le=10.0)] = 0.5
+    #: ≥ 0.01° (at most 36 001 beams over 360°): finer would only cost memory.
+    resolution_deg: Annotated[float, Field(ge=0.01, le=10.0)] = 0.5
     range_min_m: NonNegative = 0.05
     range_max_m: Positive = 8.0
     noise_std_m: NonNegative = 0.005
