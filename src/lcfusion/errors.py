@@ -31,6 +31,7 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "SyncError",
+    "TrackingError",
     "TransformError",
     "VotingError",
     "WorkerError",
@@ -117,6 +118,10 @@ class RosError(LcfusionError):
 
 class EvaluationError(LcfusionError):
     """Ground truth or an evaluation's inputs are invalid."""
+
+
+class TrackingError(LcfusionError):
+    """A tracker was fed frames it cannot order (a stamp not finite, or going backwards)."""
 
 
 class WorkerError(LcfusionError):

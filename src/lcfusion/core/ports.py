@@ -24,6 +24,7 @@ from lcfusion.core.types import (
 
 if TYPE_CHECKING:
     from lcfusion.core.clustering import ClusteringConfig
+    from lcfusion.core.tracking import Measurement, Track
 
 __all__ = [
     "Classifier",
@@ -34,6 +35,7 @@ __all__ = [
     "ResultRecorder",
     "RobotBase",
     "SensorSource",
+    "Tracker",
     "WorkerPool",
 ]
 
@@ -162,6 +164,20 @@ class ResultRecorder(Protocol):
 
     def close(self) -> None:
         """Finish the recording (it must be complete and readable afterwards); idempotent."""
+        ...
+
+
+@runtime_checkable
+class Tracker(Protocol):
+    """Follows objects across frames: persistent ids, velocities and a vote per track.
+
+    ``update`` takes a frame's stamp (seconds, non-decreasing) and its objects' positions (in
+    one fixed frame: odometry/world when known, else the laser's) and returns every live
+    track. :class:`~lcfusion.core.tracking.MultiObjectTracker` is the implementation.
+    """
+
+    def update(self, stamp_s: float, measurements: Sequence[Measurement], /) -> Sequence[Track]:
+        """Advance to ``stamp_s``, match the measurements, return the live tracks."""
         ...
 
 
