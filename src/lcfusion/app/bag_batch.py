@@ -166,14 +166,19 @@ def bag_tasks(
     Raises:
         ConfigError: two bags whose outputs would share a folder (same name), ``--mcap``
             with several bags (one MCAP file cannot hold several runs), windows with
-            ``--mcap`` or ``--video`` (one file per bag), or, without ``resume``, a bag
-            folder that holds an earlier run's records or windows.
+            ``--mcap`` or ``--video`` (one file per bag) or ``--tracks`` (a track runs through
+            the bag), or, without ``resume``, a bag folder that holds an earlier run's
+            records or windows.
     """
     if options.mcap_path is not None and len(bags) > 1:
         raise ConfigError("--mcap names one file: run one bag at a time to write MCAP results")
     if windows is not None and (options.mcap_path is not None or options.video_fps is not None):
         raise ConfigError(
             "--window cannot be combined with --mcap or --video (one file for the whole bag)"
+        )
+    if windows is not None and options.tracks:
+        raise ConfigError(
+            "--window cannot be combined with --tracks: a track runs through the whole bag"
         )
     by_name: dict[str, Path] = {}
     for bag in bags:

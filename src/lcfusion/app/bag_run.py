@@ -50,8 +50,9 @@ from lcfusion.core.clustering import ClusteringConfig
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.ports import DetectionSink, FrameDetector, ResultRecorder
 from lcfusion.core.sync import SyncConfig
+from lcfusion.core.tracking import Measurement, MultiObjectTracker, Track, TrackerConfig
 from lcfusion.core.types import CameraModel, Extrinsic, UInt8Image
-from lcfusion.errors import BagError, ConfigError, FormatError, LcfusionError
+from lcfusion.errors import BagError, ConfigError, FormatError, LcfusionError, TrackingError
 
 __all__ = [
     "DEFAULT_SYNC",
@@ -112,6 +113,10 @@ class BagRunOptions:
             Not with ``resume`` (an MCAP file cannot be appended to).
         sync: pairing parameters (slop, offset).
         clustering: DBSCAN parameters for localisation-only runs.
+        tracks: follow the clusters with :class:`~lcfusion.core.tracking.MultiObjectTracker`
+            (in the laser frame) and write each frame's confirmed tracks (``--tracks``). Not
+            with ``resume`` (the tracks of the frames before would be missing).
+        tracking: the tracker's settings.
     """
 
     out_dir: Path
@@ -130,8 +135,15 @@ class BagRunOptions:
     mcap_path: Path | None = None
     sync: SyncConfig = field(default_factory=lambda: DEFAULT_SYNC)
     clustering: ClusteringConfig = field(default_factory=ClusteringConfig)
+    tracks: bool = False
+    tracking: TrackerConfig = field(default_factory=TrackerConfig)
 
     def __post_init__(self) -> None:
+        if self.tracks and self.resume:
+            raise ConfigError(
+                "--tracks cannot be combined with --resume: a resumed run would start its "
+                "tracks afresh; run again into a new --out"
+            )
         if self.video_fps is not None and not self.video_fps > 0.0:
             raise ConfigError(f"--video fps must be positive, got {self.video_fps}")
         if self.mcap_path is not None and self.resume:
@@ -348,6 +360,7 @@ class _Run:
         self.candidates = 0
         self.video = parts.video
         self._warn = parts.gate.guard(parts.warnings.warn)
+        self._tracker: MultiObjectTracker | None = None
         if options.write_frames:
             (self.out_dir / FRAMES_DIR).mkdir(parents=True, exist_ok=True)
 
@@ -459,12 +472,38 @@ class _Run:
             if self.video is not None:
                 self.video.write(picture)
             timing["render"] = (time.perf_counter() - start) * 1e3
+        tracks = self._track(frame, result, timing) if self.options.tracks else None
         timed = dataclasses.replace(result, timing_ms=timing)
-        record = FrameRecord(timed, index, frame.image_stamp_s, frame_file=frame_name)
+        record = FrameRecord(
+            timed, index, frame.image_stamp_s, frame_file=frame_name, tracks=tracks
+        )
         self.parts.sink.write(record)
         if self.parts.recorder is not None:
             self.parts.recorder.write(frame, record, picture)
         self.frames_this_run += 1
+
+    def _track(
+        self, frame: SensorFrame, result: FrameResult, timing: dict[str, float]
+    ) -> tuple[Track, ...]:
+        """The confirmed tracks after this frame's clusters (laser frame), each cluster
+        carrying its detection's label and score into its track's vote."""
+        start = time.perf_counter()
+        if self._tracker is None:
+            self._tracker = MultiObjectTracker(self.options.tracking, frame=frame.scan.frame_id)
+        scores = {d.cluster.label: {d.label: d.score} for d in result.detections}
+        measurements = [
+            Measurement(
+                float(c.centroid_laser_m[0]), float(c.centroid_laser_m[1]), scores.get(c.label, {})
+            )
+            for c in result.clusters
+        ]
+        try:
+            tracks = self._tracker.update(frame.stamp_s, measurements)
+        except TrackingError as err:  # a scan stamped before the last: tracks go on without it
+            self._warn("track_stamp", str(err), frame.stamp_s, self.parts.frames.selection.scan)
+            tracks = self._tracker.tracks()
+        timing["track"] = (time.perf_counter() - start) * 1e3
+        return tuple(track for track in tracks if track.confirmed)
 
     def _picture(self, frame: SensorFrame, result: FrameResult) -> UInt8Image:
         """The annotated image (cluster spans and detections), or the scan from above."""

@@ -38,7 +38,7 @@ from lcfusion.app.localisation import localiser_for
 from lcfusion.core.box_refinement import refine_box
 from lcfusion.core.clustering import ClusteringConfig, SelectionMode, select_clusters
 from lcfusion.core.frames import FrameResult, SensorFrame
-from lcfusion.core.ports import Classifier
+from lcfusion.core.ports import Classifier, Localiser
 from lcfusion.core.preprocessing import crop_boxes
 from lcfusion.core.proposals import ProposalConfig, propose_boxes
 from lcfusion.core.types import (
@@ -448,11 +448,18 @@ class LocalisationDetector:
         self.config = config if config is not None else ClusteringConfig()
         self.extrinsic = extrinsic
         self.camera = camera
-        self._localise = localiser_for(self.config.engine)
+        # "auto" settles its engine at the first frame: importing numba costs about 50 MB
+        # that a run which never localises (a bag of unusable images) should not pay. A named
+        # engine is checked now.
+        auto = self.config.engine == "auto"
+        self._localise: Localiser | None = None if auto else localiser_for(self.config.engine)
 
     def __call__(self, frame: SensorFrame, /) -> FrameResult:
         """Cluster the frame's scan (its image is not used); timed as ``localise``."""
+        localise = self._localise
+        if localise is None:
+            localise = self._localise = localiser_for(self.config.engine)
         start = time.perf_counter()
-        clusters = self._localise(frame.scan, self.extrinsic, self.camera, self.config)
+        clusters = localise(frame.scan, self.extrinsic, self.camera, self.config)
         elapsed_ms = (time.perf_counter() - start) * 1e3
         return FrameResult(frame.scan.stamp_s, clusters, timing_ms={"localise": elapsed_ms})

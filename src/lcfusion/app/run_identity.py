@@ -61,6 +61,8 @@ def run_settings(
         "clustering": options.clustering.model_dump(mode="json"),
         "detector": detector.model_dump(mode="json", exclude={"model": {"threads"}}),
         "window": None if window is None else [window.first, window.stop],
+        "tracks": options.tracks,
+        "tracking": options.tracking.model_dump(mode="json") if options.tracks else None,
     }
 
 

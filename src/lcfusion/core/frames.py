@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from lcfusion.core.types import (
     CameraModel,
@@ -24,6 +25,9 @@ from lcfusion.core.types import (
     Twist,
     UInt8Image,
 )
+
+if TYPE_CHECKING:
+    from lcfusion.core.tracking import Track
 
 __all__ = ["FrameRecord", "FrameResult", "SensorFrame"]
 
@@ -107,6 +111,8 @@ class FrameRecord:
             ``None`` when none was written.
         latency_ms: milliseconds from the scan's arrival to the record (live runs), or
             ``None``.
+        tracks: the confirmed tracks after this frame (``--tracks``), or ``None`` when the
+            run does not track.
     """
 
     result: FrameResult
@@ -115,3 +121,4 @@ class FrameRecord:
     pose: Pose2D | None = None
     frame_file: str | None = None
     latency_ms: float | None = None
+    tracks: tuple[Track, ...] | None = None

@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.optimize import linear_sum_assignment
 
 from lcfusion.core.types import FloatArray
 from lcfusion.errors import TrackingError
@@ -124,18 +123,6 @@ class Track:
     def confirmed(self) -> bool:
         """Whether the track has an id (it was matched ``birth_hits`` times in a row)."""
         return self.id is not None
-
-    def as_dict(self) -> dict[str, object]:
-        """The JSON view of ``detections.jsonl``'s ``tracks``."""
-        return {
-            "id": self.id,
-            "position": list(self.position_m),
-            "velocity": list(self.velocity_mps),
-            "frame": self.frame,
-            "label": self.label,
-            "label_confidence": self.label_confidence,
-            "age": self.age,
-        }
 
 
 class ConstantVelocityFilter:
@@ -355,6 +342,10 @@ class MultiObjectTracker:
         """(track index, measurement index) pairs within the gate, at least total distance."""
         if not self._tracks or not measurements:
             return []
+        # Imported here: scipy.optimize costs about 40 MB that a run without tracks
+        # (anything that imports the record schema) should not pay.
+        from scipy.optimize import linear_sum_assignment
+
         predicted = np.array([state.filter.position for state in self._tracks])
         measured = np.array([(m.x_m, m.y_m) for m in measurements])
         distance = np.hypot(

@@ -10,7 +10,9 @@ Schema (every number a JSON number, never NaN; laser frame, metres, radians, pix
                          "index": int,               # numbered runs (bag runs) only
                          "frame": str | null,        # numbered runs only: the picture file
                          "pose": [x, y, theta],      # when the odometry pose is known
-                         "latency_ms": float}        # live runs, when the arrival is known
+                         "latency_ms": float,        # live runs, when the arrival is known
+                         "tracks": [{"id", "position": [x, y], "velocity": [vx, vy], "frame",
+                                     "label", "label_confidence", "age"}]}  # --tracks
     frame     = {"stamp": float,                     # the scan's stamp, seconds
                  "clusters": [cluster, ...],         # every cluster, nearest first
                  "detections": [detection, ...],
@@ -54,11 +56,15 @@ from __future__ import annotations
 
 import json
 import math
+from typing import TYPE_CHECKING
 
 from lcfusion.core.frames import FrameRecord, FrameResult
 from lcfusion.core.ground_truth import FrameTruth, ObjectTruth
 from lcfusion.core.types import Cluster, Detection
 from lcfusion.errors import FormatError
+
+if TYPE_CHECKING:
+    from lcfusion.core.tracking import Track
 
 __all__ = [
     "cluster_record",
@@ -133,7 +139,22 @@ def record_document(record: FrameRecord) -> dict[str, object]:
         document["pose"] = [_number(pose.x_m), _number(pose.y_m), _number(pose.theta_rad)]
     if record.latency_ms is not None:
         document["latency_ms"] = _number(record.latency_ms)
+    if record.tracks is not None:
+        document["tracks"] = [_track_record(track) for track in record.tracks]
     return document
+
+
+def _track_record(track: Track) -> dict[str, object]:
+    """A confirmed track as ``detections.jsonl`` writes it (interface contract)."""
+    return {
+        "id": track.id,
+        "position": [_number(v) for v in track.position_m],
+        "velocity": [_number(v) for v in track.velocity_mps],
+        "frame": track.frame,
+        "label": track.label,
+        "label_confidence": _number(track.label_confidence),
+        "age": track.age,
+    }
 
 
 def _object_record(obj: ObjectTruth) -> dict[str, object]:

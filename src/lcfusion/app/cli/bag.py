@@ -80,6 +80,11 @@ def register(subparsers: Any) -> None:
     )
     detect.add_argument("--resume", action="store_true", help="continue a run in --out")
     detect.add_argument(
+        "--tracks",
+        action="store_true",
+        help="follow the clusters across scans: persistent ids, velocities, a label per track",
+    )
+    detect.add_argument(
         "--workers",
         type=int,
         default=1,
@@ -152,6 +157,7 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         write_frames=not args.no_frames,
         video_fps=args.video,
         mcap_path=args.mcap,
+        tracks=args.tracks,
         sync=SyncConfig(
             slop_s=args.slop, offset_s=args.offset, max_delay_s=DEFAULT_SYNC.max_delay_s
         ),
