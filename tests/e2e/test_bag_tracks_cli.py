@@ -63,6 +63,18 @@ def test_tracks_follow_the_contract_and_the_moving_object(moving: Path, tmp_path
     assert "track" in records[-1]["timing_ms"]
 
 
+def test_the_tracker_settings_come_from_the_config_file(moving: Path, tmp_path: Path) -> None:
+    config = tmp_path / "tracking.yaml"
+    config.write_text("tracking:\n  birth_hits: 1\n  gate_m: 0.3\n")
+    out = tmp_path / "out"
+    argv = ["detect-bag", str(moving), *ARGS, "--tracks", "--config", str(config)]
+    assert main([*argv, "--out", str(out)]) == 0
+    first = _records(out)[0]
+    assert len(first["tracks"]) == len(first["clusters"])  # confirmed at birth
+    config.write_text("tracking:\n  birth_hits: 0\n")
+    assert main([*argv, "--out", str(tmp_path / "bad")]) == 2
+
+
 def test_without_tracks_the_records_have_none(moving: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     assert main(["detect-bag", str(moving), *ARGS, "--out", str(out)]) == 0

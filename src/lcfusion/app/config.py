@@ -23,6 +23,15 @@ A detector settings file (every key optional; shown with its defaults)::
       proposals: {mode: thesis, heights: [1.0, 1.5, 2.0], height_unit: width, anchor: floor,
                   laser_height_m: 0.3}   # mode: refined reports a box fitted to the object
       reuse: {enabled: false, max_motion_m: 0.05, max_age_s: 1.0}
+    tracking:                      # detect-bag --tracks (lcfusion.core.tracking)
+      gate_m: 0.5                  # largest predicted-to-measured distance matched, m
+      birth_hits: 3                # matches in a row that confirm a track (its id then)
+      death_misses: 5              # misses in a row a confirmed track survives
+      accel_std_mps2: 1.0          # white-acceleration process noise
+      position_std_m: 0.05         # measurement noise of a centroid
+      initial_speed_std_mps: 1.0
+      forgetting: 0.9              # vote factor per scored observation
+      hysteresis: 1.5              # lead a new label needs over the current one
 
 :func:`load_config` reads any such model; other application settings (bag runs, missions)
 reuse it with their own pydantic schema.
@@ -59,6 +68,7 @@ from lcfusion.app.mission import InterestConfig, MissionConfig
 from lcfusion.app.pipeline import PipelineConfig
 from lcfusion.core.navigation import ControllerConfig
 from lcfusion.core.sync import SyncConfig
+from lcfusion.core.tracking import TrackerConfig
 from lcfusion.core.types import Pose2D
 from lcfusion.errors import ConfigError, describe_validation_error, describe_yaml_error
 
@@ -111,12 +121,13 @@ class ModelConfig(BaseModel):
 
 
 class DetectorConfig(BaseModel):
-    """A detector: the classifier and the pipeline settings."""
+    """A detector: the classifier, the pipeline settings, and its tracker's settings."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     model: ModelConfig = ModelConfig()
     pipeline: PipelineConfig = PipelineConfig()
+    tracking: TrackerConfig = TrackerConfig()
 
 
 def parse_config(data: Mapping[str, object], schema: type[SchemaT], source: str) -> SchemaT:

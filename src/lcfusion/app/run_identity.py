@@ -59,7 +59,9 @@ def run_settings(
         },
         "sync": dataclasses.asdict(options.sync),
         "clustering": options.clustering.model_dump(mode="json"),
-        "detector": detector.model_dump(mode="json", exclude={"model": {"threads"}}),
+        "detector": detector.model_dump(
+            mode="json", exclude={"model": {"threads"}, "tracking": True}
+        ),
         "window": None if window is None else [window.first, window.stop],
         "tracks": options.tracks,
         "tracking": options.tracking.model_dump(mode="json") if options.tracks else None,

@@ -142,6 +142,11 @@ def detect_bag_command(args: argparse.Namespace) -> int:
 
     extrinsic = None if args.extrinsic is None else load_extrinsic(args.extrinsic)
     camera = None if args.camera is None else load_camera(args.camera)
+    config = detector_config_with_overrides(
+        args.config,
+        model={"name": args.model, "device": args.device},
+        pipeline={"selection": "all" if args.all else None},
+    )
     options = BagRunOptions(
         out_dir=args.out,
         every=args.every,
@@ -158,14 +163,10 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         video_fps=args.video,
         mcap_path=args.mcap,
         tracks=args.tracks,
+        tracking=config.tracking,
         sync=SyncConfig(
             slop_s=args.slop, offset_s=args.offset, max_delay_s=DEFAULT_SYNC.max_delay_s
         ),
-    )
-    config = detector_config_with_overrides(
-        args.config,
-        model={"name": args.model, "device": args.device},
-        pipeline={"selection": "all" if args.all else None},
     )
     from lcfusion.app.bag_batch import names_many
 
