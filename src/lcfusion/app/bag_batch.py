@@ -18,22 +18,21 @@ from __future__ import annotations
 
 import dataclasses
 import glob
-import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from lcfusion.app.bag_run import (
     DETECTIONS_FILE,
-    SUMMARY_FILE,
     BagRunOptions,
     IndexWindow,
     check_out_dir,
+    read_summary,
 )
 from lcfusion.app.bag_windows import WINDOWS_DIR, window_folder
 from lcfusion.app.config import DetectorConfig
 from lcfusion.core.batch import TaskOutcome
-from lcfusion.errors import ConfigError
+from lcfusion.errors import ConfigError, FormatError
 
 __all__ = [
     "BagResult",
@@ -218,10 +217,9 @@ def bag_tasks(
 def is_complete(folder: Path) -> bool:
     """Whether ``folder`` holds a finished run (its ``summary.json`` says ``complete``)."""
     try:
-        summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError):
+        return read_summary(folder).status == "complete"
+    except FormatError:
         return False
-    return isinstance(summary, dict) and summary.get("status") == "complete"
 
 
 def count_lines(path: Path) -> int:

@@ -73,7 +73,9 @@ __all__ = [
     "check_out_dir",
     "count_records",
     "latency_percentiles",
+    "read_summary",
     "run_bag",
+    "write_summary",
 ]
 
 DETECTIONS_FILE = "detections.jsonl"
@@ -246,8 +248,9 @@ IndexedWarning = Callable[[str, str, "float | None", "str | None", int], None]
 class WindowGate:
     """Numbers a run's warnings by candidate and passes on those of its share of the bag.
 
-    The run sets :attr:`candidates_read` after each candidate and :attr:`processing` to the
-    index of the candidate it is processing (``None`` in between). A warning raised while
+    The run counts the candidates it has read in :attr:`candidates_read` (the numbering of
+    every candidate) and sets :attr:`processing` to the index of the candidate it is
+    processing (``None`` in between). A warning raised while
     reading belongs to the next candidate (index ``candidates_read``), one raised while
     processing to that candidate. A warning is passed on when its candidate is in the run's
     window (:class:`IndexWindow`; while processing it always is) and comes after
@@ -357,7 +360,6 @@ class _Run:
         self.options = options
         self.out_dir = Path(options.out_dir)
         self.frames_this_run = 0
-        self.candidates = 0
         self.video = parts.video
         self._warn = parts.gate.guard(parts.warnings.warn)
         self._tracker: MultiObjectTracker | None = None
@@ -381,18 +383,17 @@ class _Run:
         gate = self.parts.gate
         for candidate in frames.candidates(on_message):
             index = self._take_turn()
-            gate.candidates_read = self.candidates
             if index is not None:
                 gate.processing = index
                 try:
                     self._process(index, candidate)
                 finally:
                     gate.processing = None
-            if gate.window.ended(self.candidates):
-                self._check_resumed_records(self.candidates)
+            if gate.window.ended(gate.candidates_read):
+                self._check_resumed_records(gate.candidates_read)
                 return "complete"
         if not frames.truncated:
-            self._check_resumed_records(self.candidates)
+            self._check_resumed_records(gate.candidates_read)
             self._check_some_frame_used()
         return "truncated" if frames.truncated else "complete"
 
@@ -436,13 +437,10 @@ class _Run:
         run with the same options numbers them the same and skips those already written; a
         run in a window skips those of other windows.
         """
-        index = self.candidates
-        self.candidates += 1
-        if (
-            index % self.options.every
-            or index <= self.parts.gate.resume_after
-            or not self.parts.gate.window.holds(index)
-        ):
+        gate = self.parts.gate
+        index = gate.candidates_read
+        gate.candidates_read += 1  # reading on, towards the next candidate
+        if index % self.options.every or index <= gate.resume_after or not gate.window.holds(index):
             return None
         return index
 
@@ -593,6 +591,32 @@ def _summarise(run: _Run, status: str, started: float) -> BagRunSummary:
     )
 
 
+def write_summary(out_dir: Path, summary: BagRunSummary) -> None:
+    """Write ``summary`` as ``out_dir/summary.json``.
+
+    Raises:
+        FormatError: it cannot be written (a full disk).
+    """
+    path = out_dir / SUMMARY_FILE
+    try:
+        path.write_text(json.dumps(summary.as_dict(), indent=2) + "\n", encoding="utf-8")
+    except OSError as err:
+        raise FormatError(f"cannot write {path}: {err.strerror or err}") from err
+
+
+def read_summary(out_dir: Path) -> BagRunSummary:
+    """The run's ``out_dir/summary.json``.
+
+    Raises:
+        FormatError: there is none, or it is not a run's summary.
+    """
+    path = out_dir / SUMMARY_FILE
+    try:
+        return BagRunSummary(**json.loads(path.read_text(encoding="utf-8")))
+    except (OSError, ValueError, TypeError, RecursionError) as err:
+        raise FormatError(f"{path} is not a run's summary ({err})") from err
+
+
 def run_bag(parts: BagRunParts, options: BagRunOptions, progress: bool = False) -> BagRunSummary:
     """Run detection (or localisation only) over a bag's frames; see the module docstring.
 
@@ -623,11 +647,7 @@ def run_bag(parts: BagRunParts, options: BagRunOptions, progress: bool = False) 
         bar.close()
         closing = run.close()
         summary = _summarise(run, status, started)
-        path = run.out_dir / SUMMARY_FILE
-        try:
-            path.write_text(json.dumps(summary.as_dict(), indent=2) + "\n", encoding="utf-8")
-        except OSError as err:
-            raise FormatError(f"cannot write {path}: {err.strerror or err}") from err
+        write_summary(run.out_dir, summary)
         if closing is not None and sys.exc_info()[1] is None:
             raise closing
     return summary

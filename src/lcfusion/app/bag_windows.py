@@ -15,7 +15,6 @@ frames, and ``summary.json``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
@@ -30,8 +29,10 @@ from lcfusion.app.bag_run import (
     BagRunSummary,
     IndexWindow,
     count_records,
+    read_summary,
+    write_summary,
 )
-from lcfusion.errors import ConfigError
+from lcfusion.errors import ConfigError, FormatError
 
 __all__ = [
     "WINDOWS_DIR",
@@ -87,11 +88,10 @@ def _concatenate(sources: Sequence[Path], target: Path) -> None:
 
 
 def _summary(folder: Path) -> BagRunSummary:
-    path = folder / SUMMARY_FILE
     try:
-        return BagRunSummary(**json.loads(path.read_text(encoding="utf-8")))
-    except (OSError, ValueError, TypeError, RecursionError) as err:
-        raise ConfigError(f"{path}: not the summary of a finished window ({err})") from err
+        return read_summary(folder)
+    except FormatError as err:
+        raise ConfigError(f"{folder / SUMMARY_FILE}: not the summary of a finished window") from err
 
 
 def merge_windows(bag_dir: Path, windows: Sequence[IndexWindow]) -> BagRunSummary:
@@ -141,9 +141,7 @@ def merge_windows(bag_dir: Path, windows: Sequence[IndexWindow]) -> BagRunSummar
         wall_s=sum(s.wall_s for s in summaries),
         out_dir=str(bag_dir),
     )
-    (bag_dir / SUMMARY_FILE).write_text(
-        json.dumps(summary.as_dict(), indent=2) + "\n", encoding="utf-8"
-    )
+    write_summary(bag_dir, summary)
     shutil.rmtree(bag_dir / WINDOWS_DIR, ignore_errors=True)
     return summary
 

@@ -270,13 +270,8 @@ def read_json_lines(path: Path) -> Iterator[dict[str, Any]]:
     """Every complete, parseable object line of ``path`` (none when it does not exist)."""
     if not path.exists():
         return
-    with path.open(encoding="utf-8") as handle:
+    with path.open("rb") as handle:
         for line in handle:
-            if not line.endswith("\n"):
-                continue
-            try:
-                document = json.loads(line)
-            except (ValueError, RecursionError):
-                continue
-            if isinstance(document, dict):
+            document = _line_object(line)
+            if document is not None:
                 yield document
