@@ -113,7 +113,7 @@ def write_scene_bag(
     stamps = []
     with BagWriter(path, bag_format) as writer:
         if with_tf:
-            writer.write_transform(LASER_TO_CAMERA.inverse(), t0_s, static=True)
+            writer.write_transforms([LASER_TO_CAMERA.inverse()], t0_s, static=True)
         for k in range(n_scans):
             t = t0_s + k * scan_period_s
             stamps.append(t)
@@ -142,7 +142,7 @@ def write_messy_bag(path: Path) -> Path:
     scans (warnings while reading) and two corrupt images (warnings while processing)."""
     image = scene_image()
     with BagWriter(path) as writer:
-        writer.write_transform(EXTRINSIC.laser_to_camera.inverse(), 100.0, static=True)
+        writer.write_transforms([EXTRINSIC.laser_to_camera.inverse()], 100.0, static=True)
         writer.write_camera_info(CAMERA, 100.0)
         for k in range(75):
             t = 100.0 + 0.04 * k

@@ -113,8 +113,8 @@ def test_tf_static_gives_back_the_laser_to_camera_transform(tmp_path: Path) -> N
     base_to_laser = Transform3D.from_rpy(0.0, 0.0, 0.3, [0.2, 0.0, 0.3], "laser", "base_link")
     base_to_camera = base_to_laser.compose(LASER_TO_CAMERA.inverse())
     with BagWriter(tmp_path / "tf.bag") as writer:
-        writer.write_transform(base_to_laser, 1.0, static=True)
-        writer.write_transform(base_to_camera, 1.0, static=False)
+        writer.write_transforms([base_to_laser], 1.0, static=True)
+        writer.write_transforms([base_to_camera], 1.0, static=False)
     tree = TfTree()
     for topic, static in (("/tf_static", True), ("/tf", False)):
         for msg in _decoded(tmp_path / "tf.bag", topic):

@@ -99,12 +99,12 @@ def ros2_bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
     """One bag of every message the writer builds, in the format of the parameter."""
     folder = tmp_path_factory.mktemp("bags") / request.param
     with BagWriter(folder, request.param) as writer:
-        writer.write_transform(CAMERA_TO_LASER, TF_STATIC_NS / 1e9, static=True)
+        writer.write_transforms([CAMERA_TO_LASER], TF_STATIC_NS / 1e9, static=True)
         writer.write_scan(_scan_with_nans())
         writer.write_image(scene_image(), IMAGE_NS / 1e9)
         writer.write_camera_info(CAMERA_WITH_DISTORTION, CAMERA_NS / 1e9)
         writer.write_odometry(POSE, ODOM_NS / 1e9)
-        writer.write_transform(ODOM_TO_BASE, TF_NS / 1e9)
+        writer.write_transforms([ODOM_TO_BASE], TF_NS / 1e9)
     return _read(folder)
 
 

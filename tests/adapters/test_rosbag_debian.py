@@ -110,7 +110,7 @@ def _write_with_debian(path: Path, tmp_path: Path) -> None:
 def _write_with_lcfusion(path: Path) -> None:
     image = scene_image()
     with BagWriter(path) as writer:
-        writer.write_transform(LASER_TO_CAMERA.inverse(), T0, static=True)
+        writer.write_transforms([LASER_TO_CAMERA.inverse()], T0, static=True)
         for k in range(N):
             t = T0 + 0.1 * k
             writer.write_camera_info(CAMERA, t)  # D = []: Debian's has five zeros, same model
@@ -209,16 +209,21 @@ import sys, rosbag
 with rosbag.Bag(sys.argv[1]) as bag:
     latching = {c.topic: c.header.get("latching", b"0").decode() for c in bag._get_connections()}
     times = [t.to_nsec() for _, _, t in bag.read_messages()]
-print(latching["/tf_static"], latching["/scan"], min(times), len(times))
+    static = [len(m.transforms) for _, m, _ in bag.read_messages(topics=["/tf_static"])]
+print(latching["/tf_static"], latching["/scan"], min(times), len(times), static)
 """
 
 
-def test_a_recording_from_time_zero_replays_with_tf_static_latched(tmp_path: Path) -> None:
+def test_a_recording_from_time_zero_replays_with_tf_static_latched_in_one_message(
+    tmp_path: Path,
+) -> None:
     from lcfusion.adapters.rosbag.recorder import FrameBagRecorder
     from lcfusion.core.frames import SensorFrame
+    from lcfusion.core.types import Transform3D
 
     path = tmp_path / "sim.bag"
-    recorder = FrameBagRecorder(path, [LASER_TO_CAMERA.inverse()])
+    laser_on_base = Transform3D(np.eye(3), np.array([0.1, 0.0, 0.3]), "laser", "base_link")
+    recorder = FrameBagRecorder(path, [laser_on_base, LASER_TO_CAMERA.inverse()])
     for k in range(3):  # a simulation's clock starts at 0
         recorder.write(SensorFrame(0.1 * k, scene_scan(0.1 * k)))
     recorder.close()
@@ -229,10 +234,12 @@ def test_a_recording_from_time_zero_replays_with_tf_static_latched(tmp_path: Pat
         timeout=60,
         check=True,
     )
-    tf_static, scan, first_ns, count = result.stdout.split()
+    tf_static, scan, first_ns, count, static = result.stdout.split(maxsplit=4)
     assert (tf_static, scan) == ("1", "0")  # rosbag play publishes /tf_static latched
     assert int(first_ns) >= 1  # rosbag play drops index entries at time 0
     assert int(count) == 4
+    # Latched, only the last /tf_static message reaches a late subscriber: all edges in one.
+    assert static.strip() == "[2]"
     info = subprocess.run(
         ["rosbag", "info", str(path)], capture_output=True, text=True, timeout=60, check=True
     )

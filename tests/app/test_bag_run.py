@@ -156,7 +156,7 @@ def test_messages_recorded_out_of_stamp_order_are_still_paired(tmp_path: Path) -
     order = [0, 2, 1, 3, 5, 4, 6, 7]  # recording order of scans; images in stamp order
     with BagWriter(path) as writer:
         writer.write_camera_info(CAMERA, 10.0)
-        writer.write_transform(EXTRINSIC.laser_to_camera.inverse(), 10.0, static=True)
+        writer.write_transforms([EXTRINSIC.laser_to_camera.inverse()], 10.0, static=True)
         for k, scan_k in enumerate(order):
             t_log = 10.0 + 0.1 * k + 0.05
             writer.write_scan(scene_scan(10.0 + 0.1 * scan_k), log_time_s=t_log)
@@ -190,7 +190,7 @@ def test_images_without_camera_info_are_rejected(tmp_path: Path) -> None:
 def test_camera_model_can_come_from_outside_the_bag(tmp_path: Path) -> None:
     path = tmp_path / "nocal.bag"
     with BagWriter(path) as writer:
-        writer.write_transform(EXTRINSIC.laser_to_camera.inverse(), 1.0, static=True)
+        writer.write_transforms([EXTRINSIC.laser_to_camera.inverse()], 1.0, static=True)
         writer.write_scan(scene_scan(1.0))
         writer.write_image(scene_image(), 1.0)
     summary = _run_carton(path, BagRunOptions(out_dir=tmp_path / "out", camera=CAMERA))

@@ -6,7 +6,7 @@ The ROS adapters themselves are tested against a real master in ``tests/adapters
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -150,9 +150,11 @@ def _ports(
         calls.append(("open_sink", laser_frame))
         return sink
 
-    def resolve(laser_frame: str, camera_frame: str) -> Extrinsic:
+    def resolve(
+        laser_frame: str, camera_frame: str, stopped: Callable[[], bool]
+    ) -> Extrinsic | None:
         calls.append(("resolve_extrinsic", laser_frame, camera_frame))
-        return EXTRINSIC
+        return None if stopped() else EXTRINSIC
 
     return LivePorts(source, detectors, open_sink, resolve), calls
 
@@ -203,6 +205,35 @@ def test_detect_ends_quietly_when_stopped_before_the_first_camera_info() -> None
     ports, calls = _ports(source, FakeAnnotatedSink(), FakeDetectors())
     summary = run_detect(ports)
     assert (summary.frames, calls, source.closed) == (0, [], True)
+
+
+class _StoppedDuringExtrinsicSource(FakeLiveSource):
+    """A source stopped (SIGINT) while the node waits for the TF transform."""
+
+    def read(self) -> SensorFrame | None:
+        frame = super().read()
+        self.request_stop()
+        return frame
+
+
+def test_detect_ends_quietly_when_stopped_while_waiting_for_the_extrinsic() -> None:
+    source = _StoppedDuringExtrinsicSource([_pair(1.0), _pair(1.1)])
+    sink = FakeAnnotatedSink()
+    ports, calls = _ports(source, sink, FakeDetectors())
+    summary = run_detect(ports)
+    assert (summary.frames, sink.records, source.closed) == (0, [], True)
+    assert calls == [("resolve_extrinsic", "laser", "camera")]
+
+
+def test_navigate_sends_zero_and_ends_when_stopped_while_waiting_for_the_extrinsic() -> None:
+    source = _StoppedDuringExtrinsicSource([_pair(1.0)])
+    base = FakeBase()
+    ports, calls = _ports(source, FakeAnnotatedSink(), FakeDetectors())
+    result = run_navigate(ports, base, FakeClock(), NavigationSettings(), Pose2D(2.0, 0.0, 0.0))
+    assert result.end_reason == "source_ended"
+    assert calls == [("resolve_extrinsic", "laser", "camera")]
+    assert base.sent == [Twist()]
+    assert source.closed
 
 
 def _scan_frames(n: int, pair_every: int) -> list[SensorFrame]:
@@ -261,7 +292,9 @@ def test_navigate_detects_each_riding_pair_once_stops_and_ends_at_zero(tmp_path:
 def test_the_extrinsic_yaml_takes_precedence_over_tf(tmp_path: Path) -> None:
     extrinsic = Extrinsic(Transform3D.from_rpy(0.1, -0.2, 0.3, [0.05, 0.3, 0.01]))
     path = save_extrinsic(extrinsic, tmp_path / "extrinsic.yaml")
-    loaded = resolve_ros_extrinsic(RosSettings(extrinsic_yaml=str(path)), "laser", "camera")
+    settings = RosSettings(extrinsic_yaml=str(path))
+    loaded = resolve_ros_extrinsic(settings, "laser", "camera", lambda: False)
+    assert loaded is not None
     np.testing.assert_allclose(
         loaded.laser_to_camera.as_matrix(), extrinsic.laser_to_camera.as_matrix()
     )

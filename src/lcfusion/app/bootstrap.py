@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     # module (and ``lcfusion``, whose public ``build_pipeline`` lives here) stays light.
     from lcfusion.adapters.foxglove import McapResultWriter
     from lcfusion.adapters.ros import RosClock, RosDetectionSink, RosRobotBase, RosSensorSource
+    from lcfusion.adapters.ros.waiting import WaitPolicy
     from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim
     from lcfusion.adapters.sim.oracle import OracleDetector
     from lcfusion.adapters.sim.scenario import Scenario
@@ -787,6 +788,13 @@ def start_ros_node(
     return load_node_config(params_path, read_private_params())
 
 
+def _wait_policy(settings: RosSettings) -> WaitPolicy:
+    """How the node waits for its first camera_info and TF transform."""
+    from lcfusion.adapters.ros.waiting import WaitPolicy
+
+    return WaitPolicy(timeout_s=settings.wait_timeout_s, warn_every_s=settings.wait_warn_s)
+
+
 def build_ros_source(
     settings: RosSettings,
     mode: Literal["pairs", "scans"],
@@ -806,7 +814,7 @@ def build_ros_source(
         mode=mode,
         odom_timeout_s=odom_timeout_s,
         frame_timeout_s=settings.frame_timeout_s,
-        wait_timeout_s=settings.wait_timeout_s,
+        wait=_wait_policy(settings),
     )
 
 
@@ -830,15 +838,19 @@ def build_ros_base(settings: RosSettings) -> RosRobotBase:
     return RosRobotBase(settings.topics.cmd_vel, settings.command_timeout_s)
 
 
-def resolve_ros_extrinsic(settings: RosSettings, laser_frame: str, camera_frame: str) -> Extrinsic:
-    """The extrinsic from ``settings.extrinsic_yaml`` when set, else from TF.
+def resolve_ros_extrinsic(
+    settings: RosSettings, laser_frame: str, camera_frame: str, stopped: Callable[[], bool]
+) -> Extrinsic | None:
+    """The extrinsic from ``settings.extrinsic_yaml`` when set, else from TF (``None``: the
+    wait for it ended by ``stopped()``).
 
     ``settings.laser_frame`` / ``settings.camera_frame`` override the frame names taken from
     the messages (``laser_frame`` from the scan header, ``camera_frame`` from camera_info).
+    TF is waited for as ``settings.wait_timeout_s`` / ``wait_warn_s`` say.
 
     Raises:
         FormatError: the YAML file is missing or malformed.
-        RosError: the TF transform is not available within ``settings.wait_timeout_s``.
+        RosError: the TF transform is not available within ``settings.wait_timeout_s`` (set).
     """
     from lcfusion.adapters.ros import lookup_extrinsic
 
@@ -847,7 +859,8 @@ def resolve_ros_extrinsic(settings: RosSettings, laser_frame: str, camera_frame:
     return lookup_extrinsic(
         settings.laser_frame or laser_frame,
         settings.camera_frame or camera_frame,
-        settings.wait_timeout_s,
+        _wait_policy(settings),
+        stopped,
     )
 
 

@@ -228,7 +228,10 @@ class RosSettings(BaseModel):
         laser_frame: the laser's TF frame (``""``: the scan's ``header.frame_id``).
         camera_frame: the camera optical TF frame (``""``: the camera_info ``header.frame_id``).
         extrinsic_yaml: path of an extrinsic YAML; empty means look the transform up in TF.
-        wait_timeout_s: how long to wait for the first camera_info / TF transform, seconds.
+        wait_timeout_s: give up (exit 2) when the first camera_info or the TF transform has
+            not come after this long, seconds; ``0`` (default): wait until they come, as ROS
+            nodes do, with a warning on the ROS log every ``wait_warn_s``.
+        wait_warn_s: the interval of those warnings while waiting, seconds.
         frame_timeout_s: how long the source waits for a new scan before it hands back the
             newest (stale) one, so the mission's watchdog can stop the robot, seconds.
         command_timeout_s: the robot base publishes zero velocity when no command was sent
@@ -246,7 +249,8 @@ class RosSettings(BaseModel):
     laser_frame: str = ""
     camera_frame: str = ""
     extrinsic_yaml: str = ""
-    wait_timeout_s: float = Field(10.0, gt=0.0)
+    wait_timeout_s: float = Field(0.0, ge=0.0)
+    wait_warn_s: float = Field(5.0, gt=0.0)
     frame_timeout_s: float = Field(0.1, gt=0.0)
     command_timeout_s: float = Field(0.5, gt=0.0)
     annotate: bool = True

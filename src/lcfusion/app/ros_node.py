@@ -64,6 +64,11 @@ class LiveSource(SensorSource, Protocol):
         """Dropped messages by error class name."""
         ...
 
+    @property
+    def stop_requested(self) -> bool:
+        """Whether a stop was requested (the source ends soon)."""
+        ...
+
     def wait_for_camera(self, timeout_s: float | None = None) -> CameraModel | None:
         """The first camera model, or ``None`` when a stop ends the wait."""
         ...
@@ -114,14 +119,15 @@ class LivePorts:
         detectors: the detector for each frame's calibration.
         open_sink: ``open_sink(laser_frame)`` opens the sink for records, markers in the
             frame of the scans (``laser_frame``, the first scan's ``header.frame_id``).
-        resolve_extrinsic: ``resolve_extrinsic(laser_frame, camera_frame)``: the laser→camera
-            extrinsic for the frames of the first scan and the first ``camera_info``.
+        resolve_extrinsic: ``resolve_extrinsic(laser_frame, camera_frame, stopped)``: the
+            laser→camera extrinsic for the frames of the first scan and the first
+            ``camera_info``, waiting for it until it comes or ``stopped()`` holds (``None``).
     """
 
     source: LiveSource
     detectors: DetectorProvider
     open_sink: Callable[[str], AnnotatedImageSink]
-    resolve_extrinsic: Callable[[str, str], Extrinsic]
+    resolve_extrinsic: Callable[[str, str, Callable[[], bool]], Extrinsic | None]
 
 
 def install_stop_handlers(stop: Callable[[], None]) -> None:
@@ -199,13 +205,14 @@ def _publish_annotated(
 def run_detect(ports: LivePorts, annotate: bool = True) -> DetectRunSummary:
     """Detect on every synchronised scan/image pair until the source ends; publish each record.
 
-    Waits for the first camera model and pair, resolves the extrinsic for their frames, opens
-    the sink, then writes one :class:`FrameRecord` per pair (with the image stamp, the pose
+    Waits for the first camera model and pair, resolves the extrinsic for their frames (each
+    wait warning on the ROS log while it lasts, and ended by a stop), opens the sink, then
+    writes one :class:`FrameRecord` per pair (with the image stamp, the pose
     and the latency) and, with ``annotate`` and a subscriber, the annotated image. Returns
     when SIGINT/SIGTERM arrives or the source ends; the source and the sink are closed.
 
     Raises:
-        RosError: no camera_info or extrinsic within the source's wait.
+        RosError: no camera_info or extrinsic within the wait's timeout (when one is set).
     """
     source = ports.source
     install_stop_handlers(source.request_stop)
@@ -216,7 +223,11 @@ def run_detect(ports: LivePorts, annotate: bool = True) -> DetectRunSummary:
         frame = source.read() if camera is not None else None
         if camera is None or frame is None:
             return summary
-        extrinsic = ports.resolve_extrinsic(frame.scan.frame_id, camera.frame_id)
+        extrinsic = ports.resolve_extrinsic(
+            frame.scan.frame_id, camera.frame_id, lambda: source.stop_requested
+        )
+        if extrinsic is None:
+            return summary
         sink = ports.open_sink(frame.scan.frame_id)
         while frame is not None:
             record = _detect(frame, ports.detectors, extrinsic, summary.errors)
@@ -293,7 +304,7 @@ def run_navigate(
     command sent is zero velocity (``base.stop``), and the source and sink are closed.
 
     Raises:
-        RosError: no camera_info or extrinsic within the source's wait.
+        RosError: no camera_info or extrinsic within the wait's timeout (when one is set).
     """
     source = ports.source
     install_stop_handlers(source.request_stop)
@@ -302,9 +313,15 @@ def run_navigate(
     try:
         camera = source.wait_for_camera()
         first = source.read() if camera is not None else None
-        if camera is None or first is None:
+        extrinsic = (
+            None
+            if camera is None or first is None
+            else ports.resolve_extrinsic(
+                first.scan.frame_id, camera.frame_id, lambda: source.stop_requested
+            )
+        )
+        if camera is None or first is None or extrinsic is None:
             return MissionResult(goal_reached=False, final_pose=None, end_reason="source_ended")
-        extrinsic = ports.resolve_extrinsic(first.scan.frame_id, camera.frame_id)
         sink = ports.open_sink(first.scan.frame_id)
         detector = _PairDetector(ports.detectors, extrinsic, sink)
         result = run_mission(

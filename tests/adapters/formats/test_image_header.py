@@ -125,7 +125,7 @@ def test_an_image_that_does_not_decode_is_an_image_error(tmp_path: Path) -> None
 def test_a_bag_image_of_another_size_than_the_camera_is_not_decoded(tmp_path: Path) -> None:
     bag = tmp_path / "claims.bag"
     with BagWriter(bag) as writer:
-        writer.write_transform(EXTRINSIC.laser_to_camera.inverse(), 10.0, static=True)
+        writer.write_transforms([EXTRINSIC.laser_to_camera.inverse()], 10.0, static=True)
         writer.write_camera_info(CAMERA, 10.0)
         for k, payload in enumerate([_png_claiming(20_000, 20_000), _png_claiming(90_000, 90_000)]):
             writer.write_scan(scene_scan(10.0 + 0.1 * k))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -11,6 +12,7 @@ import pytest
 from ros_helpers import WORLD_SCRIPT, Process, wait_until
 
 from lcfusion.adapters.ros import RosSensorSource, lookup_extrinsic
+from lcfusion.adapters.ros.waiting import WaitPolicy
 from lcfusion.core.frames import SensorFrame
 from lcfusion.errors import RosError
 
@@ -117,7 +119,8 @@ def test_extrinsic_from_tf_is_the_world_laser_to_camera_transform(
     rospy_node: Any, spawn: Spawn
 ) -> None:
     _world(spawn)
-    extrinsic = lookup_extrinsic("laser", "camera", timeout_s=10.0)
+    extrinsic = lookup_extrinsic("laser", "camera", WaitPolicy(timeout_s=10.0))
+    assert extrinsic is not None
     # A point 2 m ahead of the laser is 2 m along the optical axis, 0.3 m below it.
     np.testing.assert_allclose(
         extrinsic.laser_to_camera.apply(np.array([[2.0, 0.0, 0.0]])), [[0.0, 0.3, 2.0]], atol=1e-9
@@ -136,3 +139,44 @@ def test_waiting_for_camera_info_times_out_or_ends_on_stop(rospy_node: Any) -> N
         assert source.read() is None
     finally:
         source.close()
+
+
+def test_a_late_tf_transform_is_waited_for_with_warnings_then_used(
+    rospy_node: Any, spawn: Spawn, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    world = _world(spawn, "--hold", "tf")
+    with pytest.raises(RosError, match=r"^no TF transform from 'laser' to 'camera' within 0.5 s$"):
+        lookup_extrinsic("laser", "camera", WaitPolicy(timeout_s=0.5))
+    started = time.monotonic()
+    stopped = lookup_extrinsic(
+        "laser", "camera", WaitPolicy(), stopped=lambda: time.monotonic() - started > 0.3
+    )
+    assert stopped is None
+    warnings: list[str] = []
+    monkeypatch.setattr(rospy_node, "logwarn", warnings.append)
+    world.send("start tf")  # the world publishes its static TF a moment later
+    late = lookup_extrinsic("laser", "camera", WaitPolicy(warn_every_s=0.05, poll_s=0.01))
+    assert late is not None
+    np.testing.assert_allclose(late.laser_to_camera.translation_m, [0.0, 0.3, 0.0], atol=1e-9)
+    assert warnings
+    assert warnings[0].startswith("still waiting for TF transform from 'laser' to 'camera' (")
+
+
+def test_a_late_camera_info_is_waited_for_with_warnings(
+    rospy_node: Any, spawn: Spawn, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    warnings: list[str] = []
+    monkeypatch.setattr(rospy_node, "logwarn", warnings.append)
+    world = _world(spawn, "--hold", "camera_info")
+    source = _source(wait=WaitPolicy(warn_every_s=0.2, poll_s=0.05))
+    late = threading.Timer(1.0, world.send, ["start camera_info"])
+    late.start()
+    try:
+        camera = source.wait_for_camera()
+        assert camera is not None
+        assert camera.width_px == 320
+    finally:
+        late.join()
+        source.close()
+    assert 2 <= len(warnings) <= 8
+    assert warnings[0].startswith("still waiting for camera_info on /camera/camera_info (")

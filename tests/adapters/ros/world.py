@@ -17,13 +17,18 @@ With ``--scene coffee`` the world is instead the static synthetic scene of the d
 end-to-end tests: a poster of scikit-image's coffee photo 1.5 m ahead at 5° (640×480 camera
 0.2 m above the laser), which the real EfficientNet-Lite0 calls ``espresso``.
 
-Commands on stdin, one per line: ``stop scan``, ``stop image``, ``stop odom`` (and ``start …``
-to resume), ``quit``.
+Commands on stdin, one per line: ``stop scan``, ``stop image``, ``stop odom``,
+``stop camera_info`` (and ``start …`` to resume; ``start tf`` publishes the static TF when
+``--hold tf`` kept it back), ``garble`` (the next ticks also publish a malformed scan, an image
+of an unknown encoding, an image whose size disagrees with camera_info, and a scan stamped
+0.5 s in the past), ``camera wide`` / ``camera narrow`` (camera_info and images switch to
+another focal length, the same size), ``quit``. ``--hold NAME …`` starts with those stopped.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import threading
@@ -48,6 +53,8 @@ from lcfusion.core.geometry import laser_to_camera, project_points
 from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, Pose2D, Transform3D, Twist
 
 CAMERA = CameraModel.from_intrinsics(250.0, 250.0, 160.0, 120.0, 320, 240, frame_id="camera")
+#: The same camera zoomed out (``camera wide``): a camera_info change mid-run.
+WIDE_CAMERA = CameraModel.from_intrinsics(180.0, 180.0, 160.0, 120.0, 320, 240, frame_id="camera")
 #: laser (X forward, Y left, Z up) -> camera optical (Z forward, X right, Y down), camera 0.3 m
 #: above the laser, so laser points appear 0.3 m below the optical axis (+Y).
 EXTRINSIC = Extrinsic(
@@ -80,9 +87,9 @@ def ray_cast(pose: Pose2D, objects: list[tuple[float, float, float]]) -> np.ndar
     return np.where(ranges <= RANGE_MAX, ranges, np.inf)
 
 
-def render(scan: LaserScan) -> np.ndarray:
+def render(scan: LaserScan, camera: CameraModel = CAMERA) -> np.ndarray:
     """An RGB image in which every column that sees a laser return is painted red."""
-    image = np.full((CAMERA.height_px, CAMERA.width_px, 3), 110, dtype=np.uint8)
+    image = np.full((camera.height_px, camera.width_px, 3), 110, dtype=np.uint8)
     bearings = scan.bearings_rad()
     finite = np.isfinite(scan.ranges_m)
     if not finite.any():
@@ -91,7 +98,7 @@ def render(scan: LaserScan) -> np.ndarray:
     points = np.stack(
         [r * np.cos(bearings[finite]), r * np.sin(bearings[finite]), np.zeros(r.size)], axis=1
     )
-    projection = project_points(laser_to_camera(points, EXTRINSIC), CAMERA)
+    projection = project_points(laser_to_camera(points, EXTRINSIC), camera)
     columns = projection.uv_px[projection.in_image, 0]
     if columns.size:
         # Fill between the extreme columns of each run of hits, so an object is a solid band.
@@ -100,7 +107,7 @@ def render(scan: LaserScan) -> np.ndarray:
         starts = np.concatenate([[order[0]], order[gaps + 1]])
         ends = np.concatenate([order[gaps], [order[-1]]])
         for start, end in zip(starts, ends, strict=True):
-            image[:, max(0, int(start) - 1) : min(CAMERA.width_px, int(end) + 2)] = RED
+            image[:, max(0, int(start) - 1) : min(camera.width_px, int(end) + 2)] = RED
     return image
 
 
@@ -133,7 +140,8 @@ class World:
         self.pose = Pose2D(*args.start)
         self.command = Twist()
         self.lock = threading.Lock()
-        self.stopped: set[str] = set()
+        self.stopped: set[str] = set(args.hold)
+        self.garble = False
         image_type = sensor_msgs.CompressedImage if args.compressed else sensor_msgs.Image
         image_topic = args.image + ("/compressed" if args.compressed else "")
         self.scan_pub = rospy.Publisher(args.scan, sensor_msgs.LaserScan, queue_size=10)
@@ -142,7 +150,8 @@ class World:
         self.odom_pub = rospy.Publisher(args.odom, nav_msgs.Odometry, queue_size=10)
         if args.simulate:
             rospy.Subscriber(args.cmd_vel, geometry_msgs.Twist, self.on_command, queue_size=10)
-        self.publish_static_tf()
+        if "tf" not in self.stopped:
+            self.publish_static_tf()
 
     def publish_static_tf(self) -> None:
         """The camera optical frame's pose in the laser frame (a latched /tf_static)."""
@@ -188,13 +197,30 @@ class World:
             if "scan" not in self.stopped:
                 self.scan_pub.publish(scan_to_msg(scan, self.types))
             if tick % image_every == 0:
-                self.info_pub.publish(camera_to_msg(self.camera, stamp, self.types))
+                if "camera_info" not in self.stopped:
+                    self.info_pub.publish(camera_to_msg(self.camera, stamp, self.types))
                 if "image" not in self.stopped:
-                    image = render(scan) if self.scene is None else self.scene.image
+                    image = render(scan, self.camera) if self.scene is None else self.scene.image
                     self.image_pub.publish(self.image_msg(image, stamp))
+            if self.garble:
+                self.publish_garbage(scan, stamp)
             tick += 1
             next_time += period
             time.sleep(max(0.0, next_time - time.monotonic()))
+
+    def publish_garbage(self, scan: LaserScan, stamp: float) -> None:
+        """A malformed scan, two unusable images and a scan from the past."""
+        bad_scan = scan_to_msg(scan, self.types)
+        bad_scan.angle_increment = float("nan")
+        self.scan_pub.publish(bad_scan)
+        image = render(scan, self.camera)
+        unknown = image_to_msg(image, stamp, self.camera.frame_id, self.types)
+        unknown.encoding = "32FC1"
+        self.image_pub.publish(unknown)
+        half = np.ascontiguousarray(image[::2, ::2])
+        self.image_pub.publish(image_to_msg(half, stamp + 0.001, self.camera.frame_id, self.types))
+        old = dataclasses.replace(scan, stamp_s=stamp - 0.5)
+        self.scan_pub.publish(scan_to_msg(old, self.types))
 
     def scan(self, pose: Pose2D, stamp: float) -> LaserScan:
         """The scan seen from ``pose`` (or the static scene's scan), stamped ``stamp``."""
@@ -232,7 +258,13 @@ class World:
             if words[:1] == ["stop"] and len(words) == 2:
                 self.stopped.add(words[1])
             elif words[:1] == ["start"] and len(words) == 2:
+                if words[1] == "tf" and "tf" in self.stopped:
+                    self.publish_static_tf()
                 self.stopped.discard(words[1])
+            elif words == ["garble"]:
+                self.garble = True
+            elif words[:1] == ["camera"] and len(words) == 2:
+                self.camera = WIDE_CAMERA if words[1] == "wide" else CAMERA
             elif words == ["quit"]:
                 self.stopped.add("quit")
             print(f"world: {line.strip()}", flush=True)
@@ -263,6 +295,9 @@ def main() -> None:
     parser.add_argument("--camera-info", default="/camera/camera_info")
     parser.add_argument("--odom", default="/RosAria/pose")
     parser.add_argument("--cmd-vel", default="/RosAria/cmd_vel")
+    parser.add_argument(
+        "--hold", nargs="+", default=[], metavar="NAME", help="start with these stopped (tf …)"
+    )
     args = parser.parse_args()
     rospy = import_rospy()
     rospy.init_node("lcfusion_world", anonymous=True, disable_signals=True)

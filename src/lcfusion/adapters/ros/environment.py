@@ -151,7 +151,9 @@ def init_node(name: str, argv: Sequence[str] | None = None) -> None:
 
     rospy's own signal handlers are disabled: the caller owns SIGINT, so that the last thing a
     mission publishes is a zero velocity (see
-    :meth:`~lcfusion.adapters.ros.base.RosRobotBase.stop`).
+    :meth:`~lcfusion.adapters.ros.base.RosRobotBase.stop`). A
+    :class:`~lcfusion.adapters.ros.master_watch.MasterWatch` registers the node again if the
+    master restarts.
 
     Raises:
         RosError: rospy is missing, or no ROS master answers at ``$ROS_MASTER_URI``.
@@ -162,3 +164,6 @@ def init_node(name: str, argv: Sequence[str] | None = None) -> None:
     if not rosgraph.is_master_online(uri):
         raise RosError(f"no ROS master at ROS_MASTER_URI={uri}; start one with roscore")
     rospy.init_node(name, argv=list(argv) if argv is not None else None, disable_signals=True)
+    from lcfusion.adapters.ros.master_watch import MasterWatch
+
+    MasterWatch()

@@ -24,16 +24,19 @@ from lcfusion.adapters.ros.messages import (
     scan_from_msg,
     stamp_of,
 )
+from lcfusion.adapters.ros.waiting import WaitPolicy, wait_for
 from lcfusion.core.frames import SensorFrame
 from lcfusion.core.sync import Pair, StreamSynchronizer, SyncConfig, SyncReport
 from lcfusion.core.types import CameraModel, LaserScan, Pose2D, Twist, UInt8Image
-from lcfusion.errors import CameraModelError, ImageError, RosError, ScanError
+from lcfusion.errors import CameraModelError, ImageError, ScanError
 
 __all__ = ["RosSensorSource"]
 
 #: What the synchroniser pairs: a scan with its arrival time, an image with its camera model.
 _ScanItem = tuple[LaserScan, float]
 _ImageItem = tuple[UInt8Image, CameraModel]
+#: The shortest interval between two warnings about dropped messages, seconds.
+_DROP_WARNING_PERIOD_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -69,8 +72,9 @@ class RosSensorSource:
     watchdog sees the data go stale and stops the robot. :meth:`read` returns ``None`` once ROS
     shuts down or :meth:`close` or :meth:`request_stop` is called.
 
-    Messages that cannot be converted (a bad encoding, a malformed scan) are dropped and
-    counted in :attr:`errors` by exception class name.
+    Messages that cannot be converted (a bad encoding, a malformed scan, an image whose size
+    disagrees with camera_info) are dropped, counted in :attr:`errors` by exception class
+    name, and named with their reason in a warning on the ROS log (at most one every 5 s).
     """
 
     def __init__(
@@ -85,7 +89,7 @@ class RosSensorSource:
         mode: Literal["pairs", "scans"] = "pairs",
         odom_timeout_s: float | None = None,
         frame_timeout_s: float = 0.1,
-        wait_timeout_s: float = 10.0,
+        wait: WaitPolicy | None = None,
     ) -> None:
         """Subscribe to the topics (``init_node`` must have been called).
 
@@ -99,17 +103,20 @@ class RosSensorSource:
             mode: ``"pairs"`` or ``"scans"`` (see the class docstring).
             odom_timeout_s: odometry older than this makes a frame's pose ``None``, seconds.
             frame_timeout_s: how long :meth:`read` waits before a stale frame, seconds.
-            wait_timeout_s: default wait of :meth:`wait_for_camera`, seconds.
+            wait: how :meth:`wait_for_camera` waits (default :class:`WaitPolicy`: until the
+                first camera_info comes, warning every 5 s).
         """
         rospy = import_rospy()
         sensor_msgs = import_ros_module("sensor_msgs.msg")
         nav_msgs = import_ros_module("nav_msgs.msg")
+        self._scan_topic = scan_topic
+        self._image_topic = image_topic or ""
         self._camera_info_topic = camera_info_topic
         self._mode = mode
         self._with_image = image_topic is not None
         self._odom_timeout_s = odom_timeout_s
         self._frame_timeout_s = frame_timeout_s
-        self._wait_timeout_s = wait_timeout_s
+        self._wait = wait if wait is not None else WaitPolicy()
         self._sync: StreamSynchronizer[_ScanItem, _ImageItem] = StreamSynchronizer(
             sync if sync is not None else SyncConfig()
         )
@@ -149,31 +156,45 @@ class RosSensorSource:
         with self._cond:
             return self._sync.report
 
+    @property
+    def stop_requested(self) -> bool:
+        """Whether :meth:`request_stop` or :meth:`close` was called, or ROS shut down."""
+        return self._stop_requested or self._closed or import_rospy().is_shutdown()
+
     def wait_for_camera(self, timeout_s: float | None = None) -> CameraModel | None:
         """Block until a ``camera_info`` arrived; returns its camera model.
 
-        Returns ``None`` when :meth:`request_stop` or :meth:`close` ends the wait (checked
-        every ``frame_timeout_s``).
+        Waits as the source's :class:`WaitPolicy` says (by default until one comes, with a
+        warning on the ROS log every few seconds); ``timeout_s`` replaces its timeout (``0``:
+        none). Returns ``None`` when :meth:`request_stop` or :meth:`close` ends the wait.
 
         Raises:
-            RosError: none arrived within ``timeout_s`` (default ``wait_timeout_s``).
+            RosError: none arrived within the timeout.
         """
-        timeout = self._wait_timeout_s if timeout_s is None else timeout_s
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while self._camera is None:
-                if self._closed or self._stop_requested:
-                    return None
-                left = deadline - time.monotonic()
-                if left <= 0.0:
-                    msg = f"no camera_info on {self._camera_info_topic} within {timeout} s"
-                    raise RosError(msg)
-                self._cond.wait(min(left, self._frame_timeout_s))
-            return self._camera
+        policy = self._wait
+        if timeout_s is not None:
+            policy = dataclasses.replace(policy, timeout_s=timeout_s)
 
-    def _count_error(self, name: str) -> None:
+        def poll(seconds: float) -> CameraModel | None:
+            with self._cond:
+                self._cond.wait_for(lambda: self._camera is not None or self._closed, seconds)
+                return self._camera
+
+        rospy = import_rospy()
+        return wait_for(
+            poll,
+            f"camera_info on {self._camera_info_topic}",
+            policy,
+            lambda: self.stop_requested,
+            rospy.logwarn,
+        )
+
+    def _drop(self, topic: str, err: Exception) -> None:
+        """Count a message that cannot be used, and say why on the ROS log (at most every 5 s)."""
+        name = type(err).__name__
         with self._cond:
             self.errors[name] = self.errors.get(name, 0) + 1
+        import_rospy().logwarn_throttle(_DROP_WARNING_PERIOD_S, f"dropped {topic}: {err}")
 
     def _frame(
         self,
@@ -213,7 +234,7 @@ class RosSensorSource:
         try:
             scan = scan_from_msg(msg)
         except ScanError as err:
-            self._count_error(type(err).__name__)
+            self._drop(self._scan_topic, err)
             return
         with self._cond:
             if self._with_image:
@@ -226,25 +247,30 @@ class RosSensorSource:
         try:
             image = self._decode(msg)
         except ImageError as err:
-            self._count_error(type(err).__name__)
+            self._drop(self._image_topic, err)
             return
         stamp = stamp_of(msg)
         with self._cond:
             camera = self._camera
             if camera is None:
                 return  # not usable before its calibration; camera_info comes with each image
+            size_error = None
             if image.shape[:2] != (camera.height_px, camera.width_px):
-                # an image whose size disagrees with its camera_info
-                self._count_error(ImageError.__name__)
-                return
-            self._accept_pairs(self._sync.push_image(stamp, (image, camera)))
-            self._cond.notify_all()
+                size_error = ImageError(
+                    f"image is {image.shape[1]}x{image.shape[0]} px but camera_info says "
+                    f"{camera.width_px}x{camera.height_px} px"
+                )
+            else:
+                self._accept_pairs(self._sync.push_image(stamp, (image, camera)))
+                self._cond.notify_all()
+        if size_error is not None:
+            self._drop(self._image_topic, size_error)
 
     def _on_camera_info(self, msg: RosMessage) -> None:
         try:
             camera = camera_from_msg(msg)
         except CameraModelError as err:
-            self._count_error(type(err).__name__)
+            self._drop(self._camera_info_topic, err)
             return
         with self._cond:
             self._camera = camera

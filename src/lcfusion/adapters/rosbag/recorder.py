@@ -27,7 +27,7 @@ class FrameBagRecorder:
         path: the bag to create (it must not exist): the ``.bag`` file for ``ros1``, the
             rosbag2 folder for ``ros2-sqlite`` and ``ros2-mcap``.
         static_transforms: the fixed mounts (child → parent, e.g. laser → base_link), written
-            on ``/tf_static`` at time 0.
+            in one message on ``/tf_static`` at time 0.
         base_frame: the robot's frame, the child of ``odom`` on ``/tf``.
         format: one of :data:`~lcfusion.adapters.rosbag.writer.BAG_FORMATS`.
 
@@ -44,8 +44,8 @@ class FrameBagRecorder:
     ) -> None:
         self._writer = BagWriter(path, format)
         self._base_frame = base_frame
-        for transform in static_transforms:
-            self._writer.write_transform(transform, 0.0, static=True)
+        if static_transforms:
+            self._writer.write_transforms(static_transforms, 0.0, static=True)
 
     def write(self, frame: SensorFrame) -> None:
         """Write the frame's scan, odometry (+ TF) and image (+ camera_info)."""
@@ -54,7 +54,7 @@ class FrameBagRecorder:
         if frame.pose is not None:
             pose = frame.pose
             writer.write_odometry(pose, frame.stamp_s)
-            writer.write_transform(pose.as_transform(self._base_frame, "odom"), frame.stamp_s)
+            writer.write_transforms([pose.as_transform(self._base_frame, "odom")], frame.stamp_s)
         if frame.image is not None and frame.image_stamp_s is not None:
             writer.write_image(frame.image, frame.image_stamp_s)
             if frame.camera is not None:

@@ -22,6 +22,7 @@ header sequence numbers count per topic from 0 (ROS 2 headers have none).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
@@ -229,18 +230,24 @@ class BagWriter:
         msg = camera_to_msg(camera, stamp_s, self.message_types, self._next_seq(topic))
         self.write_message(topic, CAMERA_INFO_TYPE, msg, _log(stamp_s, log_time_s))
 
-    def write_transform(
+    def write_transforms(
         self,
-        child_to_parent: Transform3D,
+        child_to_parent: Sequence[Transform3D],
         stamp_s: float,
         static: bool = False,
         log_time_s: float | None = None,
     ) -> None:
-        """Write one TF edge on ``/tf`` (or ``/tf_static``): parent = ``child_to_parent.target``,
-        child = ``child_to_parent.source`` (the transform maps child points into the parent)."""
+        """Write TF edges as one message on ``/tf`` (or ``/tf_static``): for each transform,
+        parent = ``target``, child = ``source`` (it maps child points into the parent).
+
+        Static edges belong in one message: a latched ``/tf_static`` hands a late subscriber
+        only its last message, as tf2's static broadcaster (which sends all of them at once)
+        relies on.
+        """
         topic = "/tf_static" if static else "/tf"
-        edge = transform_to_msg(child_to_parent, stamp_s, self.message_types, self._next_seq(topic))
-        msg = tf_to_msg([edge], self.message_types)
+        seq = self._next_seq(topic)
+        edges = [transform_to_msg(t, stamp_s, self.message_types, seq) for t in child_to_parent]
+        msg = tf_to_msg(edges, self.message_types)
         self.write_message(topic, TF_TYPES[0], msg, _log(stamp_s, log_time_s))
 
     def write_odometry(
