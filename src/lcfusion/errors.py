@@ -26,6 +26,7 @@ __all__ = [
     "LcfusionError",
     "NavigationError",
     "ProposalError",
+    "ResumeError",
     "RosError",
     "ScanError",
     "ScenarioError",
@@ -118,6 +119,10 @@ class RosError(LcfusionError):
 
 class EvaluationError(LcfusionError):
     """Ground truth or an evaluation's inputs are invalid."""
+
+
+class ResumeError(LcfusionError):
+    """A resumed run does not reproduce what the interrupted run already wrote."""
 
 
 class TrackingError(LcfusionError):

@@ -34,7 +34,13 @@ from lcfusion.app.config import (
 )
 from lcfusion.app.pipeline import DetectionPipeline, LocalisationDetector
 from lcfusion.core.batch import ResultT, StateT, TaskOutcome, TaskT
-from lcfusion.core.ports import Classifier, FrameDetector, ResultRecorder, WorkerPool
+from lcfusion.core.ports import (
+    Classifier,
+    DetectionSink,
+    FrameDetector,
+    ResultRecorder,
+    WorkerPool,
+)
 from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import CameraModel, Extrinsic, Pose2D, Transform3D, UInt8Image
 from lcfusion.errors import ConfigError
@@ -379,7 +385,9 @@ def detect_bag(
             recorder = _mcap_writer(options.mcap_path)
         with _closed_on_error(recorder):
             settings = run_settings(options, config, window)
-            claim_out_dir(out, bag_fingerprint(reader.path), settings, options.resume)
+            claim_out_dir(
+                out, "bag", bag_fingerprint(reader.path).as_dict(), settings, options.resume
+            )
             mode: OpenMode = "append" if options.resume else "replace"
             sink = JsonlDetectionSink(
                 out / bag_run.DETECTIONS_FILE, mode, check=_increasing_index()
@@ -442,7 +450,7 @@ def _run_bag_task(classifier: Classifier | None, task: BagTask) -> BagResult:
     status = "complete"
     if skipped:  # a complete folder of another bag or other settings is no reason to skip
         settings = run_settings(task.options, task.config, task.window)
-        verify_run(folder, bag_fingerprint(task.bag), settings)
+        verify_run(folder, "bag", bag_fingerprint(task.bag).as_dict(), settings)
     else:
         status = detect_bag(
             task.bag, task.options, task.config, classifier=classifier, window=task.window
@@ -493,7 +501,7 @@ def _merge_bag(task: BagTask, windows: Sequence[IndexWindow]) -> BagResult:
     from lcfusion.app.run_identity import claim_out_dir, run_settings
 
     settings = run_settings(task.options, task.config, None)
-    claim_out_dir(task.bag_dir, bag_fingerprint(task.bag), settings, resume=False)
+    claim_out_dir(task.bag_dir, "bag", bag_fingerprint(task.bag).as_dict(), settings, resume=False)
     summary = merge_windows(task.bag_dir, windows)
     lines = count_lines(task.bag_dir / DETECTIONS_FILE)
     return BagResult(str(task.bag), str(task.bag_dir), summary.status, _scan_count(task), lines)
@@ -672,6 +680,23 @@ def _write_bag_sidecar(bag: Path, scenario: Scenario, config: DetectorConfig) ->
     path.write_text(header + yaml.safe_dump(data, sort_keys=False))
 
 
+def _demo_sink(path: Path, resume: bool) -> DetectionSink:
+    """``detections.jsonl`` of a demo: new, or resumed (its kept records checked, see
+    :class:`lcfusion.app.demo.resume.ReproducingSink`).
+
+    Raises:
+        FormatError: the file cannot be written, or (resume) a line before the last is
+            damaged (named).
+    """
+    from lcfusion.adapters.formats.jsonl import JsonlDetectionSink, read_json_lines
+    from lcfusion.app.demo.resume import ReproducingSink, is_record
+
+    if not resume:
+        return JsonlDetectionSink(path)
+    sink = JsonlDetectionSink(path, "append", check=is_record)
+    return ReproducingSink(list(read_json_lines(path)), sink)
+
+
 def run_demo(
     options: DemoOptions,
     classifier: Classifier | None = None,
@@ -700,7 +725,6 @@ def run_demo(
         FormatError: the MCAP file cannot be opened for writing, or the output folder cannot
             be created.
     """
-    from lcfusion.adapters.formats.jsonl import JsonlDetectionSink
     from lcfusion.adapters.render.video import VideoWriter
     from lcfusion.adapters.rosbag.recorder import FrameBagRecorder
     from lcfusion.adapters.sim.scenario import load_scenario
@@ -715,6 +739,8 @@ def run_demo(
         score_run,
         write_report,
     )
+    from lcfusion.app.demo.resume import ReproducingSink, demo_settings, scenario_identity
+    from lcfusion.app.run_identity import claim_out_dir
 
     wall_start = time.perf_counter()
     scenario = load_scenario(options.scenario)
@@ -734,11 +760,16 @@ def run_demo(
         with _closed_on_error(recorder):
             if out is not None:
                 output_folder(out)
+                settings = demo_settings(
+                    options.seconds, options.parallel, options.video, detector_config
+                )
+                identity = scenario_identity(options.scenario, scenario)
+                claim_out_dir(out, "scenario", identity, settings, options.resume)
             parts = DemoParts(
                 scenario=scenario,
                 sim=sim,
                 pipeline=pipeline,
-                sink=None if out is None else JsonlDetectionSink(out / "detections.jsonl"),
+                sink=None if out is None else _demo_sink(out / "detections.jsonl", options.resume),
                 video=(
                     VideoWriter(
                         out / "camera.mp4",
@@ -757,6 +788,8 @@ def run_demo(
                 recorder=recorder,
             )
         run = run_scenario(parts, mission_config, options.parallel, options.progress, on_frame)
+    if isinstance(parts.sink, ReproducingSink):
+        parts.sink.verify_complete()
     if options.bag_path is not None:
         _write_bag_sidecar(options.bag_path, scenario, detector_config)
     score = score_run(scenario, run)

@@ -1,13 +1,15 @@
-"""Which bag and settings a ``detect-bag`` output folder holds (``run.json``), checked on resume.
+"""Which input and settings an output folder holds (``run.json``), checked on resume.
 
-A new run writes ``run.json`` into its folder before anything else: the bag's fingerprint
-(:func:`~lcfusion.adapters.rosbag.fingerprint.bag_fingerprint`) and every setting that
-changes what the run writes (:func:`run_settings`). ``--resume`` reads it back and refuses,
-naming what differs, a folder of another bag, one written with other settings, or one that
-holds records but no ``run.json`` (so nothing that cannot be checked is continued). The one
-setting that may change is ``--end``, to a later time or none: a run stopped at its end can
-be carried on to the bag's end (the records before are the same either way).
-Inference threads, ``--video`` and ``--mcap`` are left out: they do not change the records.
+A new run of ``detect-bag`` or ``demo`` writes ``run.json`` into its folder before anything
+else: its input's identity (a bag's
+:func:`~lcfusion.adapters.rosbag.fingerprint.bag_fingerprint`, a scenario's content hash)
+and every setting that changes what the run writes (:func:`run_settings` for bags).
+``--resume`` reads it back and refuses, naming what differs, a folder of another input, one
+written with other settings, or one that holds records but no ``run.json`` (so nothing that
+cannot be checked is continued). The one setting that may change is a bag run's ``--end``,
+to a later time or none: a run stopped at its end can be carried on to the bag's end (the
+records before are the same either way). Inference threads, ``--video`` and ``--mcap`` are
+left out: they do not change the records.
 """
 
 from __future__ import annotations
@@ -18,12 +20,14 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from lcfusion import __version__
-from lcfusion.adapters.rosbag.fingerprint import BagFingerprint
 from lcfusion.app.bag_run import DETECTIONS_FILE, RUN_FILE, BagRunOptions, IndexWindow
 from lcfusion.app.config import DetectorConfig
 from lcfusion.errors import ConfigError
 
 __all__ = ["claim_out_dir", "run_settings", "verify_run"]
+
+#: The fields of an input's identity that must agree (a file that moved is the same input).
+_IDENTITY_FIELDS = ("size", "sha256")
 
 
 def run_settings(
@@ -97,14 +101,18 @@ def _seconds(value: object) -> float:
     raise ConfigError(f"{RUN_FILE}: end_s is {value!r}, not a number of seconds")
 
 
-def verify_run(out_dir: Path, bag: BagFingerprint, settings: Mapping[str, object]) -> None:
-    """Check that ``out_dir`` holds a run of ``bag`` with ``settings`` (``--resume``).
+def verify_run(
+    out_dir: Path, kind: str, identity: Mapping[str, object], settings: Mapping[str, object]
+) -> None:
+    """Check that ``out_dir`` holds a run of the input ``identity`` with ``settings``.
 
-    A folder without ``run.json`` passes only if it holds no records either.
+    ``kind`` names the input (``bag``, ``scenario``); ``identity`` has its ``path`` and
+    ``sha256`` (and ``size``), as ``run.json`` keeps them under ``kind``. A folder without
+    ``run.json`` passes only if it holds no records either.
 
     Raises:
-        ConfigError: records without ``run.json``, an unreadable one, another bag (by size
-            and hash: a bag that moved is the same bag), or other settings (each differing
+        ConfigError: records without ``run.json``, an unreadable one, another input (by size
+            and hash: a file that moved is the same input), or other settings (each differing
             setting named, with both values).
     """
     path = out_dir / RUN_FILE
@@ -112,21 +120,20 @@ def verify_run(out_dir: Path, bag: BagFingerprint, settings: Mapping[str, object
         detections = out_dir / DETECTIONS_FILE
         if detections.exists() and detections.stat().st_size > 0:
             raise ConfigError(
-                f"{out_dir} holds records but no {RUN_FILE} naming the bag and settings they "
-                "came from (an older lcfusion's folder, or not detect-bag's): --resume cannot "
-                "check it; run again into a new --out"
+                f"{out_dir} holds records but no {RUN_FILE} naming the {kind} and settings "
+                "they came from (an older lcfusion's folder, or another command's): --resume "
+                "cannot check it; run again into a new --out"
             )
         return
     document = _read(path)
-    was = document.get("bag")
-    if not isinstance(was, dict) or (was.get("size"), was.get("sha256")) != (
-        bag.size,
-        bag.sha256,
+    was = document.get(kind)
+    if not isinstance(was, dict) or any(
+        was.get(field) != identity[field] for field in _IDENTITY_FIELDS if field in identity
     ):
         named = was.get("path") if isinstance(was, dict) else None
         raise ConfigError(
-            f"--resume into {out_dir}: it holds a run of another bag ({named}) than "
-            f"{bag.path}; run this bag into a new --out"
+            f"--resume into {out_dir}: it holds a run of another {kind} ({named}) than "
+            f"{identity.get('path')}; run this {kind} into a new --out"
         )
     before = _flat(document.get("settings", {}))
     now = _flat(json.loads(json.dumps(dict(settings))))  # as it reads back
@@ -151,7 +158,11 @@ def verify_run(out_dir: Path, bag: BagFingerprint, settings: Mapping[str, object
 
 
 def claim_out_dir(
-    out_dir: Path, bag: BagFingerprint, settings: Mapping[str, object], resume: bool
+    out_dir: Path,
+    kind: str,
+    identity: Mapping[str, object],
+    settings: Mapping[str, object],
+    resume: bool,
 ) -> None:
     """Before a run writes into ``out_dir``: verify it (``resume``) or record the new run.
 
@@ -159,10 +170,10 @@ def claim_out_dir(
         ConfigError: see :func:`verify_run`; or ``run.json`` cannot be written.
     """
     if resume:
-        verify_run(out_dir, bag, settings)
+        verify_run(out_dir, kind, identity, settings)
         if (out_dir / RUN_FILE).exists():
             return
-    document = {"lcfusion": __version__, "bag": bag.as_dict(), "settings": dict(settings)}
+    document = {"lcfusion": __version__, kind: dict(identity), "settings": dict(settings)}
     path = out_dir / RUN_FILE
     partial = path.with_name(RUN_FILE + ".partial")
     try:

@@ -66,6 +66,12 @@ def register(subparsers: Any) -> None:
         metavar="FILE",
         help="also write the camera frames and results as an MCAP file for Foxglove",
     )
+    demo.add_argument(
+        "--resume",
+        action="store_true",
+        help="complete the run in --out that was cut short: the scenario runs again from its "
+        "start, the records already written are kept and checked (same scenario and options)",
+    )
     demo.add_argument("--list", action="store_true", help="list the bundled scenarios and exit")
     demo.set_defaults(handler=demo_command)
 
@@ -140,6 +146,7 @@ def demo_command(args: argparse.Namespace) -> int:
         mcap_path=args.mcap,
         progress=not args.quiet,
         parallel=args.parallel,
+        resume=args.resume,
     )
     result = run_demo(options, on_frame=_live_view(args.headless))
     _print_summary(result.report, result.passed, f"report in {args.out / 'report.md'}")

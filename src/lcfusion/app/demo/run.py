@@ -84,6 +84,8 @@ class DemoOptions:
         progress: show a progress bar on stderr.
         parallel: run the detector on a worker thread, beside the simulation; the mission
             then gets each camera frame's detections one camera period late.
+        resume: complete the run in ``out_dir`` that was cut short (see
+            :mod:`lcfusion.app.demo.resume`).
     """
 
     scenario: str | Path = DEFAULT_SCENARIO
@@ -97,6 +99,7 @@ class DemoOptions:
     mcap_path: Path | None = None
     progress: bool = True
     parallel: bool = False
+    resume: bool = False
 
 
 def detector_config_for(scenario: Scenario, model: str = "efficientnet_lite0") -> DetectorConfig:
