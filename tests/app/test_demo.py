@@ -110,3 +110,64 @@ def test_a_run_without_the_expected_stop_fails_its_report(tmp_path: Path) -> Non
     text = (tmp_path / "report.md").read_text(encoding="utf-8")
     assert "| stop at espresso_box (espresso) | **FAIL** | no stop" in text
     assert "Overall: **FAIL**" in text
+
+
+@pytest.mark.sim
+@pytest.mark.usefixtures("sim_and_renderer")
+def test_demo_tracks_objects_in_the_odometry_frame_and_stops_once_per_track(
+    tmp_path: Path,
+) -> None:
+    options = DemoOptions(
+        scenario=SHORT_LAB, out_dir=tmp_path, seconds=12.0, video=False, progress=False
+    )
+    result = run_demo(options, classifier=_always("espresso"))
+    records = [json.loads(x) for x in (tmp_path / "detections.jsonl").read_text().splitlines()]
+    assert all(track["frame"] == "odom" for r in records for track in r["tracks"])
+
+    # The espresso box (centre (2.0, -0.3), 0.6 m square) is one track that stays on it: the
+    # centroid of the faces the laser sees, inside the box's footprint, about at rest.
+    def inside(track: dict[str, list[float]]) -> bool:
+        x, y = track["position"]
+        return abs(x - 2.0) <= 0.4 and abs(y + 0.3) <= 0.4
+
+    first = next(r for r in records if any(inside(t) for t in r["tracks"]))
+    box_id = next(t["id"] for t in first["tracks"] if inside(t))
+    on_box = [t for r in records for t in r["tracks"] if t["id"] == box_id]
+    assert len(on_box) >= 0.8 * (len(records) - records.index(first))
+    assert all(inside(t) for t in on_box)
+    speeds = sorted(math.hypot(*t["velocity"]) for t in on_box)
+    assert speeds[len(speeds) // 2] < 0.1
+    assert on_box[-1]["label"] == "espresso"
+    ids = {d["track_id"] for r in records for d in r["detections"] if "track_id" in d}
+    assert box_id in ids
+    # One stop at the box (its track confirmed after the stop takes the stop over), and no
+    # track stopped at twice.
+    stop_tracks = []
+    at_box = 0
+    for stop in result.mission.stops:
+        at = min(records, key=lambda r: abs(r["stamp"] - stop.t_start))
+        [found] = [d for d in at["detections"] if d["label"] == stop.label]
+        cluster = next(c for c in at["clusters"] if c["label"] == found["cluster"])
+        x, y, theta = at["pose"]
+        cx, cy = cluster["centroid"][0] + 0.1, cluster["centroid"][1]  # laser 0.1 m ahead
+        world = (x + math.cos(theta) * cx - math.sin(theta) * cy,
+                 y + math.sin(theta) * cx + math.cos(theta) * cy)  # fmt: skip
+        at_box += inside({"position": list(world)})
+        if "track_id" in found:
+            stop_tracks.append(found["track_id"])
+    assert at_box == 1
+    assert len(set(stop_tracks)) == len(stop_tracks)
+
+
+@pytest.mark.sim
+@pytest.mark.usefixtures("sim_and_renderer")
+def test_demo_without_tracks_writes_no_tracks(tmp_path: Path) -> None:
+    options = DemoOptions(
+        scenario=SHORT_LAB, out_dir=tmp_path, seconds=3.0, video=False, progress=False,
+        tracks=False,
+    )  # fmt: skip
+    run_demo(options, classifier=_always("espresso"))
+    records = [json.loads(x) for x in (tmp_path / "detections.jsonl").read_text().splitlines()]
+    assert records
+    assert all("tracks" not in r for r in records)
+    assert all("track_id" not in d for r in records for d in r["detections"])

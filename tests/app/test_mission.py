@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -95,6 +96,46 @@ def test_mission_stops_once_per_object_for_the_dwell_time() -> None:
     assert result.final_pose is not None
     assert result.final_pose.x_m == pytest.approx(4.0, abs=0.15)
     assert world.sent[-1] == Twist()
+
+
+def _walker_ahead(track_id: int | None):
+    """A person 1 m ahead of the robot wherever it goes (walking with it), on one track."""
+
+    def detect(frame: SensorFrame) -> FrameResult:
+        found = dataclasses.replace(detection_at("person", 0.9, 1.0), track_id=track_id)
+        return FrameResult(frame.stamp_s, detections=[found])
+
+    return detect
+
+
+def test_a_tracked_object_stops_the_robot_once_however_far_it_walks() -> None:
+    config = MissionConfig(goal=(6.0, 0.0, 0.0), interest=InterestConfig(dwell_s=1.0))
+    untracked = FakeWorld()
+    again = run_mission(untracked, untracked, untracked, config, _walker_ahead(None))
+    # Untracked, the walker is a new object each time it is more than 1 m from the last stop.
+    assert len(again.stops) >= 3
+    tracked = FakeWorld()
+    once = run_mission(tracked, tracked, tracked, config, _walker_ahead(7))
+    assert once.goal_reached
+    assert [stop.label for stop in once.stops] == ["person"]
+
+
+def test_a_track_confirmed_after_its_stop_takes_the_stop_over() -> None:
+    # The first detection comes before its track is confirmed (no id); the track that then
+    # carries the object (id 5) is not stopped at again when the object walks on.
+    calls = []
+
+    def detect(frame: SensorFrame) -> FrameResult:
+        calls.append(frame.stamp_s)
+        track_id = None if len(calls) == 1 else 5
+        found = dataclasses.replace(detection_at("person", 0.9, 1.0), track_id=track_id)
+        return FrameResult(frame.stamp_s, detections=[found])
+
+    config = MissionConfig(goal=(6.0, 0.0, 0.0), interest=InterestConfig(dwell_s=1.0))
+    world = FakeWorld()
+    result = run_mission(world, world, world, config, detect)
+    assert result.goal_reached
+    assert len(result.stops) == 1
 
 
 def test_detections_that_do_not_qualify_do_not_stop_the_robot() -> None:

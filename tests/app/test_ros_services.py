@@ -5,6 +5,7 @@ The ROS adapters themselves are tested against a real master in ``tests/adapters
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -18,9 +19,11 @@ from lcfusion.app.bootstrap import resolve_ros_extrinsic
 from lcfusion.app.config import NavigationSettings, RosSettings
 from lcfusion.app.mission import InterestConfig
 from lcfusion.app.ros_node import LivePorts, run_detect, run_navigate
+from lcfusion.app.tracking import FrameTracker
 from lcfusion.core.frames import FrameResult, SensorFrame
 from lcfusion.core.ports import FrameDetector
 from lcfusion.core.sync import SyncReport
+from lcfusion.core.tracking import MultiObjectTracker, TrackerConfig
 from lcfusion.core.types import (
     CameraModel,
     Extrinsic,
@@ -234,6 +237,46 @@ def test_navigate_sends_zero_and_ends_when_stopped_while_waiting_for_the_extrins
     assert calls == [("resolve_extrinsic", "laser", "camera")]
     assert base.sent == [Twist()]
     assert source.closed
+
+
+class _ClusterDetectors(FakeDetectors):
+    """An ``espresso`` 1 m ahead in every frame, on a cluster of its own (what tracks see)."""
+
+    def detector_for(self, camera: CameraModel, extrinsic: Extrinsic) -> FrameDetector:
+        def detect(frame: SensorFrame, /) -> FrameResult:
+            found = detection_at("espresso", 0.9, 1.0)
+            return FrameResult(frame.stamp_s, [found.cluster], [found.cluster], [found])
+
+        return detect
+
+
+def _tracking(laser_frame: str, stopped: Callable[[], bool]) -> FrameTracker:
+    return FrameTracker(lambda name: MultiObjectTracker(TrackerConfig(birth_hits=2), frame=name))
+
+
+def test_detect_tracks_in_the_odometry_frame_and_counts_the_tracks() -> None:
+    # The robot drives at 1 m/s (pose x = t) and the object keeps 1 m ahead: it walks too.
+    source = FakeLiveSource([_pair(0.1 * k) for k in range(10)])
+    sink = FakeAnnotatedSink()
+    ports, _ = _ports(source, sink, _ClusterDetectors())
+    summary = run_detect(dataclasses.replace(ports, start_tracking=_tracking))
+    assert summary.tracks == 1
+    first, second, *later = sink.records
+    assert first.tracks == ()  # tentative until its second hit
+    assert [d.track_id for d in first.result.detections] == [None]
+    assert [d.track_id for r in (second, *later) for d in r.result.detections] == [0] * 9
+    [track] = later[-1].tracks or ()
+    assert track.frame == "odom"
+    assert track.position_m[0] == pytest.approx(0.9 + 1.0, abs=0.05)
+    assert track.velocity_mps[0] == pytest.approx(1.0, abs=0.2)
+
+
+def test_detect_without_tracking_writes_records_without_tracks() -> None:
+    sink = FakeAnnotatedSink()
+    ports, _ = _ports(FakeLiveSource([_pair(1.0), _pair(1.1)]), sink, _ClusterDetectors())
+    summary = run_detect(ports)
+    assert summary.tracks == 0
+    assert [r.tracks for r in sink.records] == [None, None]
 
 
 def _scan_frames(n: int, pair_every: int) -> list[SensorFrame]:

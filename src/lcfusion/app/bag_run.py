@@ -46,11 +46,12 @@ from lcfusion.adapters.render.video import VideoWriter
 from lcfusion.adapters.rosbag.frames import BagFrames, FrameCandidate, WarningCallback
 from lcfusion.adapters.rosbag.info import TopicSelection
 from lcfusion.adapters.rosbag.reader import BagReader
+from lcfusion.app.tracking import FrameTracker
 from lcfusion.core.clustering import ClusteringConfig
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.ports import DetectionSink, FrameDetector, ResultRecorder
 from lcfusion.core.sync import SyncConfig
-from lcfusion.core.tracking import Measurement, MultiObjectTracker, Track, TrackerConfig
+from lcfusion.core.tracking import MultiObjectTracker, Track, TrackerConfig
 from lcfusion.core.types import CameraModel, Extrinsic, UInt8Image
 from lcfusion.errors import BagError, ConfigError, FormatError, LcfusionError, TrackingError
 
@@ -362,7 +363,11 @@ class _Run:
         self.frames_this_run = 0
         self.video = parts.video
         self._warn = parts.gate.guard(parts.warnings.warn)
-        self._tracker: MultiObjectTracker | None = None
+        self._tracking = (
+            FrameTracker(lambda name: MultiObjectTracker(options.tracking, frame=name))
+            if options.tracks
+            else None
+        )
         if options.write_frames:
             (self.out_dir / FRAMES_DIR).mkdir(parents=True, exist_ok=True)
 
@@ -470,7 +475,9 @@ class _Run:
             if self.video is not None:
                 self.video.write(picture)
             timing["render"] = (time.perf_counter() - start) * 1e3
-        tracks = self._track(frame, result, timing) if self.options.tracks else None
+        tracks = None
+        if self._tracking is not None:
+            result, tracks = self._track(self._tracking, frame, result, timing)
         timed = dataclasses.replace(result, timing_ms=timing)
         record = FrameRecord(
             timed, index, frame.image_stamp_s, frame_file=frame_name, tracks=tracks
@@ -481,27 +488,23 @@ class _Run:
         self.frames_this_run += 1
 
     def _track(
-        self, frame: SensorFrame, result: FrameResult, timing: dict[str, float]
-    ) -> tuple[Track, ...]:
-        """The confirmed tracks after this frame's clusters (laser frame), each cluster
-        carrying its detection's label and score into its track's vote."""
+        self,
+        tracking: FrameTracker,
+        frame: SensorFrame,
+        result: FrameResult,
+        timing: dict[str, float],
+    ) -> tuple[FrameResult, tuple[Track, ...]]:
+        """The result with its detections' track ids, and the confirmed tracks after it (laser
+        frame: a bag run reads no odometry); a scan stamped before the last is a warning."""
         start = time.perf_counter()
-        if self._tracker is None:
-            self._tracker = MultiObjectTracker(self.options.tracking, frame=frame.scan.frame_id)
-        scores = {d.cluster.label: {d.label: d.score} for d in result.detections}
-        measurements = [
-            Measurement(
-                float(c.centroid_laser_m[0]), float(c.centroid_laser_m[1]), scores.get(c.label, {})
-            )
-            for c in result.clusters
-        ]
         try:
-            tracks = self._tracker.update(frame.stamp_s, measurements)
+            tracked = tracking.update(frame, result)
+            result, tracks = tracked.result, tracked.tracks
         except TrackingError as err:  # a scan stamped before the last: tracks go on without it
             self._warn("track_stamp", str(err), frame.stamp_s, self.parts.frames.selection.scan)
-            tracks = self._tracker.tracks()
+            tracks = tracking.tracks
         timing["track"] = (time.perf_counter() - start) * 1e3
-        return tuple(track for track in tracks if track.confirmed)
+        return result, tracks
 
     def _picture(self, frame: SensorFrame, result: FrameResult) -> UInt8Image:
         """The annotated image (cluster spans and detections), or the scan from above."""

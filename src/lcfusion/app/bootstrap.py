@@ -68,6 +68,7 @@ if TYPE_CHECKING:
         SceneScore,
     )
     from lcfusion.app.ros_node import LivePorts
+    from lcfusion.app.tracking import FrameTracker
     from lcfusion.core.clustering import ClusteringConfig
     from lcfusion.core.detection_metrics import MatchConfig
     from lcfusion.core.navigation.trajectory import TrajectorySample
@@ -95,6 +96,7 @@ __all__ = [
     "resolve_ros_extrinsic",
     "run_demo",
     "start_ros_node",
+    "start_ros_tracking",
 ]
 
 
@@ -697,6 +699,17 @@ def _demo_sink(path: Path, resume: bool) -> DetectionSink:
     return ReproducingSink(list(read_json_lines(path)), sink)
 
 
+def _demo_tracking(scenario: Scenario, config: DetectorConfig) -> FrameTracker:
+    """The demo's tracker: odometry frame, the laser ``scenario.laser.x_m`` ahead of the base."""
+    from lcfusion.app.tracking import FrameTracker
+    from lcfusion.core.tracking import MultiObjectTracker
+
+    return FrameTracker(
+        lambda name: MultiObjectTracker(config.tracking, frame=name),
+        mount=Pose2D(scenario.laser.x_m, 0.0, 0.0),
+    )
+
+
 def run_demo(
     options: DemoOptions,
     classifier: Classifier | None = None,
@@ -761,7 +774,11 @@ def run_demo(
             if out is not None:
                 output_folder(out)
                 settings = demo_settings(
-                    options.seconds, options.parallel, options.video, detector_config
+                    options.seconds,
+                    options.parallel,
+                    options.video,
+                    options.tracks,
+                    detector_config,
                 )
                 identity = scenario_identity(options.scenario, scenario)
                 claim_out_dir(out, "scenario", identity, settings, options.resume)
@@ -786,6 +803,7 @@ def run_demo(
                 ),
                 out_dir=out,
                 recorder=recorder,
+                tracking=_demo_tracking(scenario, detector_config) if options.tracks else None,
             )
         run = run_scenario(parts, mission_config, options.parallel, options.progress, on_frame)
     if isinstance(parts.sink, ReproducingSink):
@@ -897,6 +915,26 @@ def resolve_ros_extrinsic(
     )
 
 
+def start_ros_tracking(
+    config: RosNodeConfig, laser_frame: str, stopped: Callable[[], bool]
+) -> FrameTracker:
+    """The live node's tracker (``detector.tracking`` settings): in the odometry frame when the
+    frames carry odometry, the laser's mount on ``ros.base_frame`` looked up in TF (the tree
+    is there by now, as the extrinsic was found in it: half a second's wait; without the
+    mount the laser is taken to be at the base's origin)."""
+    from lcfusion.adapters.ros import lookup_mount
+    from lcfusion.adapters.ros.waiting import WaitPolicy
+    from lcfusion.app.tracking import FrameTracker
+    from lcfusion.core.tracking import MultiObjectTracker
+
+    settings = config.ros
+    laser = settings.laser_frame or laser_frame
+    mount = lookup_mount(settings.base_frame, laser, WaitPolicy(timeout_s=0.5), stopped)
+    return FrameTracker(
+        lambda name: MultiObjectTracker(config.detector.tracking, frame=name), mount=mount
+    )
+
+
 def _live_ports(
     config: RosNodeConfig, source: RosSensorSource, classifier: Classifier | None
 ) -> LivePorts:
@@ -907,6 +945,9 @@ def _live_ports(
         detectors=DetectorCache(config.detector, classifier),
         open_sink=functools.partial(build_ros_sink, config.ros),
         resolve_extrinsic=functools.partial(resolve_ros_extrinsic, config.ros),
+        start_tracking=(
+            functools.partial(start_ros_tracking, config) if config.ros.tracks else None
+        ),
     )
 
 

@@ -237,6 +237,12 @@ class RosSettings(BaseModel):
         command_timeout_s: the robot base publishes zero velocity when no command was sent
             for this long, seconds (a second watchdog, in case the loop itself stalls).
         annotate: publish the annotated image.
+        tracks: track the clusters (:mod:`lcfusion.app.tracking`, settings in
+            ``detector.tracking``): records carry the tracks, each detection its
+            ``track_id``, the markers each track's id, label and velocity; in the odometry
+            frame when odometry comes, the mission stops once per track.
+        base_frame: the robot base's TF frame (the odometry's child frame), where the
+            laser's mount is looked up for tracks in the odometry frame.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -254,6 +260,8 @@ class RosSettings(BaseModel):
     frame_timeout_s: float = Field(0.1, gt=0.0)
     command_timeout_s: float = Field(0.5, gt=0.0)
     annotate: bool = True
+    tracks: bool = True
+    base_frame: str = "base_link"
 
     def sync_config(self) -> SyncConfig:
         """The core synchroniser's configuration."""

@@ -75,7 +75,10 @@ class InterestConfig(BaseModel):
         dwell_s: how long the robot stays stopped, seconds (of the mission's clock).
         same_object_m: a detection within this distance of an already visited object
             (world positions estimated from pose, range and bearing) is the same object and
-            does not stop the robot again, metres.
+            does not stop the robot again, metres. A detection whose track (``track_id``,
+            when the run tracks) was stopped at never stops the robot again, wherever the
+            object has gone since; a track confirmed only after its object's stop (found at
+            a visited object's position) takes that stop over.
         rearm_s: without a pose, the same label cannot stop the robot again for this long,
             seconds.
     """
@@ -191,6 +194,7 @@ class _InterestMemory:
     def __init__(self, config: InterestConfig) -> None:
         self.config = config
         self.visited: list[tuple[str, float, float]] = []
+        self.visited_tracks: set[int] = set()
         self.last_stop_s: dict[str, float] = {}
 
     def pick(
@@ -202,6 +206,8 @@ class _InterestMemory:
                 continue
             if det.score < cfg.min_score or det.distance_m > cfg.max_distance_m:
                 continue
+            if det.track_id is not None and det.track_id in self.visited_tracks:
+                continue
             if pose is None:
                 if now_s - self.last_stop_s.get(det.label, -math.inf) < cfg.rearm_s:
                     continue
@@ -211,12 +217,18 @@ class _InterestMemory:
                     label == det.label and math.hypot(x - vx, y - vy) < cfg.same_object_m
                     for label, vx, vy in self.visited
                 ):
+                    # A track confirmed after its object's stop takes the stop over: it will
+                    # not stop the robot again, wherever the object goes.
+                    if det.track_id is not None:
+                        self.visited_tracks.add(det.track_id)
                     continue
             return det
         return None
 
     def remember(self, det: Detection, pose: Pose2D | None, now_s: float) -> None:
         self.last_stop_s[det.label] = now_s
+        if det.track_id is not None:
+            self.visited_tracks.add(det.track_id)
         if pose is not None:
             self.visited.append((det.label, *_object_position(pose, det)))
 

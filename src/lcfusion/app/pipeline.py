@@ -52,7 +52,7 @@ from lcfusion.core.types import (
     UInt8Image,
     rgb_image,
 )
-from lcfusion.core.voting import VotingScheme, vote
+from lcfusion.core.voting import VotingScheme, cumulative_scores, vote
 from lcfusion.errors import ClassifierError, ConfigError, ImageError
 
 __all__ = [
@@ -422,6 +422,9 @@ class DetectionPipeline:
                     cluster=cluster,
                     scheme=config.voting.value,
                     probability=result.probability,
+                    class_scores=tuple(
+                        sorted(cumulative_scores(mine).items(), key=lambda s: (-s[1], s[0]))
+                    ),
                 )
             )
         return detections

@@ -27,11 +27,12 @@ from lcfusion.adapters.formats.image import save_image_rgb
 from lcfusion.adapters.render import annotate_detections
 from lcfusion.app.config import NavigationSettings
 from lcfusion.app.mission import CaptureCallback, MissionResult, run_mission, write_trajectory_csv
+from lcfusion.app.tracking import FrameTracker
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.ports import Clock, DetectionSink, FrameDetector, RobotBase, SensorSource
 from lcfusion.core.sync import SyncReport
 from lcfusion.core.types import CameraModel, Detection, Extrinsic, Pose2D, UInt8Image
-from lcfusion.errors import ImageError
+from lcfusion.errors import ImageError, TrackingError
 
 __all__ = [
     "AnnotatedImageSink",
@@ -122,12 +123,15 @@ class LivePorts:
         resolve_extrinsic: ``resolve_extrinsic(laser_frame, camera_frame, stopped)``: the
             laser→camera extrinsic for the frames of the first scan and the first
             ``camera_info``, waiting for it until it comes or ``stopped()`` holds (``None``).
+        start_tracking: ``start_tracking(laser_frame, stopped)``: the tracker of the run's
+            clusters, or ``None`` for a run that does not track.
     """
 
     source: LiveSource
     detectors: DetectorProvider
     open_sink: Callable[[str], AnnotatedImageSink]
     resolve_extrinsic: Callable[[str, str, Callable[[], bool]], Extrinsic | None]
+    start_tracking: Callable[[str, Callable[[], bool]], FrameTracker] | None = None
 
 
 def install_stop_handlers(stop: Callable[[], None]) -> None:
@@ -159,6 +163,7 @@ class DetectRunSummary:
         frames_skipped: pairs passed over because the pipeline was still busy with an older
             one (the node always takes the newest pair).
         errors: dropped messages and frames, by error class.
+        tracks: confirmed tracks the run saw (distinct ids; 0 when it does not track).
     """
 
     frames: int = 0
@@ -167,6 +172,12 @@ class DetectRunSummary:
     sync: dict[str, object] = field(default_factory=dict)
     frames_skipped: int = 0
     errors: dict[str, int] = field(default_factory=dict)
+    tracks: int = 0
+
+
+def _count(errors: dict[str, int] | None, err: Exception) -> None:
+    if errors is not None:
+        errors[type(err).__name__] = errors.get(type(err).__name__, 0) + 1
 
 
 def _detect(
@@ -174,21 +185,40 @@ def _detect(
     detectors: DetectorProvider,
     extrinsic: Extrinsic,
     errors: dict[str, int] | None = None,
+    tracking: FrameTracker | None = None,
 ) -> FrameRecord | None:
     """The record of a frame with an image, or ``None`` (no image, or the image rejected:
-    counted in ``errors`` when given)."""
+    counted in ``errors`` when given); with ``tracking``, the record carries the tracks (a
+    frame stamped before the last moves none, counted as a ``TrackingError``)."""
     if frame.image is None or frame.camera is None:
         return None
     try:
         result = detectors.detector_for(frame.camera, extrinsic)(frame)
     except ImageError as err:
-        if errors is not None:
-            errors[type(err).__name__] = errors.get(type(err).__name__, 0) + 1
+        _count(errors, err)
         return None
+    tracks = None
+    if tracking is not None:
+        try:
+            tracked = tracking.update(frame, result)
+            result, tracks = tracked.result, tracked.tracks
+        except TrackingError as err:
+            _count(errors, err)
+            tracks = tracking.tracks
     latency_ms = None if frame.arrival_s is None else (time.time() - frame.arrival_s) * 1e3
     return FrameRecord(
-        result, image_stamp_s=frame.image_stamp_s, pose=frame.pose, latency_ms=latency_ms
+        result,
+        image_stamp_s=frame.image_stamp_s,
+        pose=frame.pose,
+        latency_ms=latency_ms,
+        tracks=tracks,
     )
+
+
+def _start_tracking(ports: LivePorts, laser_frame: str) -> FrameTracker | None:
+    if ports.start_tracking is None:
+        return None
+    return ports.start_tracking(laser_frame, lambda: ports.source.stop_requested)
 
 
 def _publish_annotated(
@@ -228,10 +258,14 @@ def run_detect(ports: LivePorts, annotate: bool = True) -> DetectRunSummary:
         )
         if extrinsic is None:
             return summary
+        tracking = _start_tracking(ports, frame.scan.frame_id)
         sink = ports.open_sink(frame.scan.frame_id)
+        seen: set[int] = set()
         while frame is not None:
-            record = _detect(frame, ports.detectors, extrinsic, summary.errors)
+            record = _detect(frame, ports.detectors, extrinsic, summary.errors, tracking)
             if record is not None:
+                seen.update(t.id for t in record.tracks or () if t.id is not None)
+                summary.tracks = len(seen)
                 sink.write(record)
                 if annotate and sink.wants_image():
                     _publish_annotated(sink, frame, record.result.detections)
@@ -260,15 +294,24 @@ class _PairDetector:
     """
 
     def __init__(
-        self, detectors: DetectorProvider, extrinsic: Extrinsic, sink: AnnotatedImageSink
+        self,
+        detectors: DetectorProvider,
+        extrinsic: Extrinsic,
+        sink: AnnotatedImageSink,
+        tracking: FrameTracker | None = None,
     ) -> None:
         self._detectors = detectors
         self._extrinsic = extrinsic
         self._sink = sink
+        self._tracking = tracking
 
     def __call__(self, frame: SensorFrame, /) -> FrameResult:
         pair = frame.paired
-        record = None if pair is None else _detect(pair, self._detectors, self._extrinsic)
+        record = (
+            None
+            if pair is None
+            else _detect(pair, self._detectors, self._extrinsic, tracking=self._tracking)
+        )
         if record is None:
             return FrameResult(frame.stamp_s)
         self._sink.write(record)
@@ -322,8 +365,9 @@ def run_navigate(
         )
         if camera is None or first is None or extrinsic is None:
             return MissionResult(goal_reached=False, final_pose=None, end_reason="source_ended")
+        tracking = _start_tracking(ports, first.scan.frame_id)
         sink = ports.open_sink(first.scan.frame_id)
-        detector = _PairDetector(ports.detectors, extrinsic, sink)
+        detector = _PairDetector(ports.detectors, extrinsic, sink, tracking)
         result = run_mission(
             source, base, clock, navigation.mission(goal), detector, _capture(sink, out_dir)
         )

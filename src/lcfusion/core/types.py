@@ -606,6 +606,11 @@ class Detection:
         cluster: the laser cluster the detection belongs to.
         scheme: the voting scheme that produced it (``"cumulative"`` or ``"simple"``).
         probability: the chosen box's probability for ``label``.
+        class_scores: every label's probabilities summed over the boxes' top-k, highest
+            first (the cumulative tally, whatever ``scheme`` chose; a track's vote adds it
+            up over the track's life), or empty.
+        track_id: the id of the confirmed track the cluster belongs to, when the run tracks
+            (``None`` otherwise, or while its track is tentative).
     """
 
     label: str
@@ -617,6 +622,8 @@ class Detection:
     cluster: Cluster
     scheme: str
     probability: float
+    class_scores: tuple[tuple[str, float], ...] = ()
+    track_id: int | None = None
 
 
 @dataclass(frozen=True)

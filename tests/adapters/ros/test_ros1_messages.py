@@ -561,6 +561,30 @@ def test_markers_place_each_detection_at_its_distance_and_bearing(factory: str) 
 
 
 @pytest.mark.parametrize("factory", sorted(FACTORIES))
+def test_markers_show_each_track_id_label_and_velocity_in_its_frame(factory: str) -> None:
+    from lcfusion.core.tracking import Track
+
+    types = _factory(factory)
+    walking = Track(3, (2.0, 1.0), (0.0, 0.5), "odom", 9, 9, 0, 0, "person", 0.8)
+    standing = Track(4, (1.0, -1.0), (0.0, 0.0), "odom", 9, 9, 0, 1, None, 0.0)
+    array = detections_to_markers(
+        [detection_at("person", 0.9, 1.0)], 4.0, "laser", types, tracks=[walking, standing]
+    )
+    markers = _serialisable(array, "visualization_msgs/MarkerArray", types).markers
+    text, arrow, still = markers[3:]
+    assert text.text == "#3 person 0.80"
+    assert text.header.frame_id == "odom"
+    assert (text.pose.position.x, text.pose.position.y) == pytest.approx((2.0, 1.0))
+    assert arrow.type == 0  # ARROW, along the velocity: yaw 90°, 0.5 m long
+    assert arrow.scale.x == pytest.approx(0.5)
+    yaw = 2.0 * math.atan2(arrow.pose.orientation.z, arrow.pose.orientation.w)
+    assert yaw == pytest.approx(math.pi / 2)
+    # A track at rest gets no arrow.
+    assert (still.type, still.text) == (9, "#4 ? 0.00")
+    assert len({m.id for m in markers[1:]}) == len(markers) - 1
+
+
+@pytest.mark.parametrize("factory", sorted(FACTORIES))
 def test_twist_message_carries_linear_x_and_angular_z_only(factory: str) -> None:
     types = _factory(factory)
     msg = _serialisable(twist_to_msg(Twist(0.25, -0.5), types), "geometry_msgs/Twist", types)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 from collections.abc import Callable
@@ -38,7 +39,7 @@ def test_detect_node_publishes_the_object_label_and_distance(
     markers = record(f"{NODE}/markers", visualization_msgs.MarkerArray)
     world = spawn("world", [str(WORLD_SCRIPT), "--object", "2.0", "0.5", "0.15"])
     node = spawn("node", [str(NODE_SCRIPT), "detect"])
-    wait_until(lambda: detections.count() >= 5 or not node.alive(), 30.0, "5 detection records")
+    wait_until(lambda: detections.count() >= 8 or not node.alive(), 30.0, "8 detection records")
     assert node.alive(), node.output()
     assert _stop(node) == 0, node.output()
     records = [json.loads(msg.data) for _, msg in detections.snapshot()]
@@ -54,7 +55,20 @@ def test_detect_node_publishes_the_object_label_and_distance(
         assert 0 <= y0 < y1 <= 240
         assert detection["proposals"]
         assert rec["latency_ms"] > 0.0
+    # Tracked (on by default) in the odometry frame: one track on the cylinder, at rest, whose
+    # id every detection carries once the track is confirmed.
+    tracked = [rec for rec in records if rec["tracks"]]
+    assert len(tracked) >= len(records) - 3
+    for rec in tracked:
+        [track] = rec["tracks"]
+        assert track["frame"] == "odom"
+        assert math.hypot(track["position"][0] - 2.0, track["position"][1] - 0.5) < 0.2
+        assert math.hypot(*track["velocity"]) < 0.1
+        assert rec["detections"][0]["track_id"] == track["id"]
     wait_until(lambda: markers.count() > 0, 5.0, "a MarkerArray")
+    texts = [m.text for _, array in markers.snapshot() for m in array.markers]
+    assert any(text.startswith(f"#{tracked[0]['tracks'][0]['id']} espresso") for text in texts)
     summary = json.loads(node.output().strip().splitlines()[-1])
     assert summary["frames"] >= len(records)
+    assert summary["tracks"] == 1
     assert world.alive()

@@ -154,8 +154,12 @@ def test_a_late_tf_transform_is_waited_for_with_warnings_then_used(
     assert stopped is None
     warnings: list[str] = []
     monkeypatch.setattr(rospy_node, "logwarn", warnings.append)
-    world.send("start tf")  # the world publishes its static TF a moment later
-    late = lookup_extrinsic("laser", "camera", WaitPolicy(warn_every_s=0.05, poll_s=0.01))
+    publish = threading.Timer(0.5, world.send, ["start tf"])  # TF comes 0.5 s into the wait
+    publish.start()
+    try:
+        late = lookup_extrinsic("laser", "camera", WaitPolicy(warn_every_s=0.1, poll_s=0.01))
+    finally:
+        publish.join()
     assert late is not None
     np.testing.assert_allclose(late.laser_to_camera.translation_m, [0.0, 0.3, 0.0], atol=1e-9)
     assert warnings

@@ -12,7 +12,7 @@ Schema (every number a JSON number, never NaN; laser frame, metres, radians, pix
                          "pose": [x, y, theta],      # when the odometry pose is known
                          "latency_ms": float,        # live runs, when the arrival is known
                          "tracks": [{"id", "position": [x, y], "velocity": [vx, vy], "frame",
-                                     "label", "label_confidence", "age"}]}  # --tracks
+                                     "label", "label_confidence", "age"}]}  # when tracking
     frame     = {"stamp": float,                     # the scan's stamp, seconds
                  "clusters": [cluster, ...],         # every cluster, nearest first
                  "detections": [detection, ...],
@@ -30,7 +30,11 @@ Schema (every number a JSON number, never NaN; laser frame, metres, radians, pix
                  "box_xyxy": [x0, y0, x1, y1],       # chosen box, pixels, x1/y1 exclusive
                  "proposals": [[x0, y0, x1, y1], ...],  # all boxes, lowest first
                  "cluster": int,                     # label of the cluster
-                 "scheme": "cumulative" | "simple"}
+                 "scheme": "cumulative" | "simple",
+                 "track_id": int}                    # when tracking: its confirmed track
+
+A track's ``position`` and ``velocity`` are in its ``frame`` (metres, m/s): ``odom`` when the
+run knows the robot's pose (the demo, the live node with odometry), else the laser's frame.
 
 Ground truth (``ground_truth.jsonl`` of ``lcfusion eval``, one line per camera frame, the
 stamps those of the frame's scan and image in ``detections*.jsonl``)::
@@ -96,8 +100,8 @@ def cluster_record(cluster: Cluster) -> dict[str, object]:
 
 
 def detection_record(detection: Detection) -> dict[str, object]:
-    """A detection in the ``lcfusion detect --json`` schema."""
-    return {
+    """A detection in the ``lcfusion detect --json`` schema (``track_id`` when tracked)."""
+    document: dict[str, object] = {
         "label": detection.label,
         "score": _number(detection.score),
         "probability": _number(detection.probability),
@@ -108,6 +112,9 @@ def detection_record(detection: Detection) -> dict[str, object]:
         "cluster": int(detection.cluster.label),
         "scheme": detection.scheme,
     }
+    if detection.track_id is not None:
+        document["track_id"] = detection.track_id
+    return document
 
 
 def frame_record(result: FrameResult) -> dict[str, object]:

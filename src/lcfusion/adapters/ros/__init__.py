@@ -54,7 +54,7 @@ from lcfusion.adapters.ros.messages import (
 )
 from lcfusion.adapters.ros.sink import RosDetectionSink
 from lcfusion.adapters.ros.source import RosSensorSource
-from lcfusion.adapters.ros.tf import lookup_extrinsic
+from lcfusion.adapters.ros.tf import lookup_extrinsic, lookup_mount
 
 __all__ = [
     "DEBIAN_DIST_PACKAGES",
@@ -79,6 +79,7 @@ __all__ = [
     "import_rospy",
     "init_node",
     "lookup_extrinsic",
+    "lookup_mount",
     "odometry_from_msg",
     "odometry_to_msg",
     "read_private_params",

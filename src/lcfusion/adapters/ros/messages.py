@@ -49,6 +49,7 @@ from lcfusion.adapters.formats.image_header import (
     encoded_image_size,
 )
 from lcfusion.core.tf_tree import normalise_frame
+from lcfusion.core.tracking import Track
 from lcfusion.core.types import (
     CameraModel,
     Detection,
@@ -137,9 +138,12 @@ _FROM_RGB = frozenset({"rgb8", "bgr8", *_BAYER_ENCODINGS})
 _ANGLE_MAX_TOLERANCE_BEAMS = 1.5
 
 # visualization_msgs/Marker constants (from the message definition).
+_MARKER_ARROW = 0
 _MARKER_CYLINDER = 3
 _MARKER_TEXT = 9
 _MARKER_ADD = 0
+#: Tracks are drawn in orange, detections in green.
+_TRACK_COLOUR = (1.0, 0.55, 0.0, 0.9)
 _MARKER_DELETEALL = 3
 
 
@@ -678,8 +682,12 @@ def _marker(
     scale: tuple[float, float, float] = (0.0, 0.0, 0.0),
     lifetime_s: float = 0.0,
     text: str = "",
+    yaw_rad: float = 0.0,
+    colour: tuple[float, float, float, float] = (0.1, 0.8, 0.2, 0.8),
 ) -> RosMessage:
-    colour = (0.1, 0.8, 0.2, 0.8) if action == _MARKER_ADD else (0.0, 0.0, 0.0, 0.0)
+    if action != _MARKER_ADD:
+        colour = (0.0, 0.0, 0.0, 0.0)
+    half = 0.5 * yaw_rad
     return types.new(
         "visualization_msgs/Marker",
         header=header,
@@ -690,7 +698,7 @@ def _marker(
         pose=types.new(
             "geometry_msgs/Pose",
             position=types.new("geometry_msgs/Point", x=position[0], y=position[1], z=position[2]),
-            orientation=_quaternion(types, (0.0, 0.0, 0.0, 1.0)),
+            orientation=_quaternion(types, (0.0, 0.0, math.sin(half), math.cos(half))),
         ),
         scale=_vector(types, *scale),
         color=types.new("std_msgs/ColorRGBA", r=colour[0], g=colour[1], b=colour[2], a=colour[3]),
@@ -710,12 +718,16 @@ def detections_to_markers(
     frame_id: str,
     types: MessageTypes,
     lifetime_s: float = 0.5,
+    tracks: Sequence[Track] = (),
 ) -> RosMessage:
-    """A ``visualization_msgs/MarkerArray`` for RViz: a cylinder and a label per detection.
+    """A ``visualization_msgs/MarkerArray`` for RViz: a cylinder and a label per detection,
+    and a label and a velocity arrow per track.
 
     Each detection is drawn at ``distance_m`` along ``bearing_rad`` in ``frame_id`` (the laser
-    frame), labelled ``"<label> <score> <distance> m"``. The first marker deletes the previous
-    frame's markers.
+    frame), labelled ``"<label> <score> <distance> m"``. Each track is drawn in its own frame
+    (``odom``, or the laser's) at its position: its text ``"#<id> <label> <confidence>"``
+    above it, and an arrow from it along its velocity, one metre per m/s (none at rest). The
+    first marker deletes the previous frame's markers.
 
     Raises:
         RosError: a stamp ROS time cannot hold.
@@ -749,4 +761,40 @@ def detections_to_markers(
                 label,
             ),
         ]
+    first_id = 2 * len(detections)
+    for index, track in enumerate(tracks):
+        track_header = _header(types, stamp_s, track.frame, 0)
+        x, y = (float(v) for v in track.position_m)
+        vx, vy = (float(v) for v in track.velocity_mps)
+        text = f"#{track.id} {track.label or '?'} {track.label_confidence:.2f}"
+        markers.append(
+            _marker(
+                types,
+                track_header,
+                _MARKER_ADD,
+                first_id + 2 * index,
+                _MARKER_TEXT,
+                (x, y, 0.8),
+                (0.0, 0.0, 0.15),
+                lifetime_s,
+                text,
+                colour=_TRACK_COLOUR,
+            )
+        )
+        speed = math.hypot(vx, vy)
+        if speed > 0.0:
+            markers.append(
+                _marker(
+                    types,
+                    track_header,
+                    _MARKER_ADD,
+                    first_id + 2 * index + 1,
+                    _MARKER_ARROW,
+                    (x, y, 0.2),
+                    (speed, 0.05, 0.05),
+                    lifetime_s,
+                    yaw_rad=math.atan2(vy, vx),
+                    colour=_TRACK_COLOUR,
+                )
+            )
     return types.new("visualization_msgs/MarkerArray", markers=markers)

@@ -42,11 +42,15 @@ class RosDetectionSink:
         self._image = rospy.Publisher(annotated_image_topic, sensor_msgs.Image, queue_size=2)
 
     def write(self, record: FrameRecord) -> None:
-        """Publish one record: its JSON document and a marker per detection."""
+        """Publish one record: its JSON document, markers per detection and per track."""
         document = json.dumps(record_document(record), allow_nan=False)
         self._json.publish(self._types.new("std_msgs/String", data=document))
         markers = detections_to_markers(
-            record.result.detections, record.result.stamp_s, self._marker_frame, self._types
+            record.result.detections,
+            record.result.stamp_s,
+            self._marker_frame,
+            self._types,
+            tracks=record.tracks or (),
         )
         self._markers.publish(markers)
 

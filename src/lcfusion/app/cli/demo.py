@@ -67,6 +67,12 @@ def register(subparsers: Any) -> None:
         help="also write the camera frames and results as an MCAP file for Foxglove",
     )
     demo.add_argument(
+        "--no-tracks",
+        action="store_true",
+        help="judge each frame alone: no tracks in the records, and the mission recognises "
+        "an object it stopped at by its position only",
+    )
+    demo.add_argument(
         "--resume",
         action="store_true",
         help="complete the run in --out that was cut short: the scenario runs again from its "
@@ -147,6 +153,7 @@ def demo_command(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         parallel=args.parallel,
         resume=args.resume,
+        tracks=not args.no_tracks,
     )
     result = run_demo(options, on_frame=_live_view(args.headless))
     _print_summary(result.report, result.passed, f"report in {args.out / 'report.md'}")

@@ -43,13 +43,14 @@ def scenario_identity(source: str | Path, scenario: Scenario) -> dict[str, objec
 
 
 def demo_settings(
-    seconds: float | None, parallel: bool, video: bool, detector: DetectorConfig
+    seconds: float | None, parallel: bool, video: bool, tracks: bool, detector: DetectorConfig
 ) -> dict[str, object]:
     """The settings of a demo run that change what it writes, as JSON-ready values."""
     return {
         "seconds": seconds,
         "parallel": parallel,
         "video": video,
+        "tracks": tracks,
         "detector": detector.model_dump(mode="json", exclude={"model": {"threads"}}),
     }
 

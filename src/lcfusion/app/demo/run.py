@@ -41,6 +41,7 @@ from lcfusion.adapters.sim.scenario import DEFAULT_SCENARIO, Scenario
 from lcfusion.app.config import DetectorConfig
 from lcfusion.app.mission import InterestConfig, MissionConfig, MissionResult, run_mission
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig
+from lcfusion.app.tracking import FrameTracker
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.navigation import ControllerConfig, GoalConfig, TrajectorySample
 from lcfusion.core.ports import Clock, DetectionSink, ResultRecorder, RobotBase, SensorSource
@@ -86,6 +87,9 @@ class DemoOptions:
             then gets each camera frame's detections one camera period late.
         resume: complete the run in ``out_dir`` that was cut short (see
             :mod:`lcfusion.app.demo.resume`).
+        tracks: track the clusters in the odometry frame (:mod:`lcfusion.app.tracking`):
+            records carry the tracks and each detection its ``track_id``, and the mission
+            stops once per track.
     """
 
     scenario: str | Path = DEFAULT_SCENARIO
@@ -100,6 +104,7 @@ class DemoOptions:
     progress: bool = True
     parallel: bool = False
     resume: bool = False
+    tracks: bool = True
 
 
 def detector_config_for(scenario: Scenario, model: str = "efficientnet_lite0") -> DetectorConfig:
@@ -186,6 +191,8 @@ class DemoParts:
         out_dir: where stop captures go, or ``None`` for none.
         recorder: receives every processed camera frame with its record and captioned
             picture, or ``None``.
+        tracking: tracks the detector's clusters (the records carry the tracks, the mission
+            gets each detection's ``track_id``), or ``None``.
     """
 
     scenario: Scenario
@@ -196,6 +203,7 @@ class DemoParts:
     bag: FrameRecorder | None = None
     out_dir: Path | None = None
     recorder: ResultRecorder | None = None
+    tracking: FrameTracker | None = None
 
 
 @dataclass(frozen=True)
@@ -312,8 +320,12 @@ class SimRecorder:
         return result if late_s <= 1.5 / self.scenario.camera.rate_hz else empty
 
     def _finish(self, entry: _CameraFrame, result: FrameResult) -> FrameResult:
-        entry.result, entry.done = result, True
         frame = entry.frame
+        tracks = None
+        if self.parts.tracking is not None:
+            tracked = self.parts.tracking.update(frame, result)
+            result, tracks = tracked.result, tracked.tracks
+        entry.result, entry.done = result, True
         self.run.frames += 1
         self.run.classifier_calls += result.n_forward_passes
         for detection in result.detections:
@@ -321,7 +333,9 @@ class SimRecorder:
             if frame.pose is not None:
                 position = world_xy(self.scenario, frame.pose, detection)
                 self.run.seen.append(SeenDetection(detection, position))
-        entry.record = FrameRecord(result, image_stamp_s=frame.image_stamp_s, pose=frame.pose)
+        entry.record = FrameRecord(
+            result, image_stamp_s=frame.image_stamp_s, pose=frame.pose, tracks=tracks
+        )
         if self.parts.sink is not None:
             self.parts.sink.write(entry.record)
         return result
