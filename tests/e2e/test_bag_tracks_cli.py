@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from tests.bag_scenes import scene_scan, write_scene_bag
 
@@ -113,3 +114,47 @@ def test_tracks_refuse_what_would_cut_them(
     argv = ["detect-bag", str(moving), *ARGS, "--tracks", "--out", str(tmp_path / "o"), *extra]
     assert main(argv) == 2
     assert capsys.readouterr().err.startswith(f"error: {message}")
+
+
+@pytest.fixture
+def driving(tmp_path: Path) -> Path:
+    """A robot driving at 0.5 m/s towards a standing object (odometry on /odom, the laser
+    0.2 m ahead of base_link on /tf_static): in the laser frame the object comes closer."""
+    from lcfusion.core.types import Pose2D, Transform3D
+
+    path = tmp_path / "driving.bag"
+    with BagWriter(path) as writer:
+        laser_on_base = Transform3D(np.eye(3), np.array([0.2, 0.0, 0.3]), "laser", "base_link")
+        writer.write_transforms([laser_on_base], 9.0, static=True)
+        for k in range(40):
+            stamp = 10.0 + 0.1 * k
+            x = 0.05 * k  # the base; the object stands at world x = 3.2
+            writer.write_odometry(Pose2D(x, 0.0, 0.0), stamp)
+            writer.write_scan(scene_scan(stamp, object_x_m=3.2 - x - 0.2))
+    return path
+
+
+def test_with_odometry_tracks_are_in_odom_and_a_standing_object_stands(
+    driving: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    assert main(["detect-bag", str(driving), *ARGS, "--tracks", "--out", str(out)]) == 0
+    records = _records(out)
+    assert records[-1]["pose"] == pytest.approx([1.95, 0.0, 0.0])
+    tracked = [r for r in records if r["tracks"]]
+    assert len(tracked) >= 36
+    for record in tracked:
+        near = min(record["tracks"], key=lambda t: abs(t["position"][1]) + t["position"][0])
+        assert near["frame"] == "odom"
+        assert near["position"] == pytest.approx([3.2, 0.0], abs=0.03)
+        assert math.hypot(*near["velocity"]) < 0.05
+    # Without the odometry topic the same object approaches at the robot's speed.
+    plain = tmp_path / "plain.bag"
+    with BagWriter(plain) as writer:
+        for k in range(40):
+            writer.write_scan(scene_scan(10.0 + 0.1 * k, object_x_m=3.0 - 0.05 * k))
+    out_plain = tmp_path / "plain"
+    assert main(["detect-bag", str(plain), *ARGS, "--tracks", "--out", str(out_plain)]) == 0
+    last = min(_records(out_plain)[-1]["tracks"], key=lambda t: t["position"][0])
+    assert last["frame"] == "laser"
+    assert last["velocity"][0] == pytest.approx(-0.5, abs=0.05)

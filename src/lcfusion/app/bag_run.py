@@ -364,7 +364,11 @@ class _Run:
         self.video = parts.video
         self._warn = parts.gate.guard(parts.warnings.warn)
         self._tracking = (
-            FrameTracker(lambda name: MultiObjectTracker(options.tracking, frame=name))
+            FrameTracker(
+                lambda name: MultiObjectTracker(options.tracking, frame=name),
+                mount=parts.frames.laser_mount,
+                in_world=parts.frames.selection.odometry is not None,
+            )
             if options.tracks
             else None
         )
@@ -480,7 +484,7 @@ class _Run:
             result, tracks = self._track(self._tracking, frame, result, timing)
         timed = dataclasses.replace(result, timing_ms=timing)
         record = FrameRecord(
-            timed, index, frame.image_stamp_s, frame_file=frame_name, tracks=tracks
+            timed, index, frame.image_stamp_s, frame.pose, frame_file=frame_name, tracks=tracks
         )
         self.parts.sink.write(record)
         if self.parts.recorder is not None:
@@ -494,8 +498,9 @@ class _Run:
         result: FrameResult,
         timing: dict[str, float],
     ) -> tuple[FrameResult, tuple[Track, ...]]:
-        """The result with its detections' track ids, and the confirmed tracks after it (laser
-        frame: a bag run reads no odometry); a scan stamped before the last is a warning."""
+        """The result with its detections' track ids, and the confirmed tracks after it (in
+        ``odom`` when the bag has odometry, else the laser frame); a scan stamped before the
+        last is a warning."""
         start = time.perf_counter()
         try:
             tracked = tracking.update(frame, result)

@@ -410,6 +410,7 @@ def detect_bag(
                 extrinsic=options.extrinsic,
                 start_s=None if options.start_s is None else reader.start_s + options.start_s,
                 end_s=None if options.end_s is None else reader.start_s + options.end_s,
+                odometry=options.tracks,
             )
             if detectors is None and camera_mode:
                 detectors = DetectorCache(config, classifier).detector_for
@@ -707,6 +708,7 @@ def _demo_tracking(scenario: Scenario, config: DetectorConfig) -> FrameTracker:
     return FrameTracker(
         lambda name: MultiObjectTracker(config.tracking, frame=name),
         mount=Pose2D(scenario.laser.x_m, 0.0, 0.0),
+        in_world=True,
     )
 
 

@@ -7,9 +7,10 @@ the classifier saw carrying their detection's class tally (the boxes' summed top
 probabilities) into their track's vote — and hands back the result with each detection's
 ``track_id`` and the confirmed tracks.
 
-The frame of the tracks is fixed by the run's first frame: ``world_frame`` (``odom``) when
-it carries the robot's odometry pose, so that a track's position and velocity are the
-object's own and not the robot's motion; else the laser's frame. In the world frame a laser
+The frame of the tracks is fixed for a run: ``world_frame`` (``odom``) when the source has
+odometry (said by the caller, or else when the first frame carries a pose), so that a
+track's position and velocity are the object's own and not the robot's motion; else the
+laser's frame. In the world frame a laser
 point ``p`` (laser frame) is at ``pose ∘ mount ∘ p``, ``mount`` being the laser's pose on the
 robot base (x forward, y left, metres; yaw, radians).
 """
@@ -56,18 +57,25 @@ class FrameTracker:
 
     Args:
         make_tracker: builds the tracker for the name of the frame the run tracks in.
-        mount: the laser's pose on the robot base (default: at its origin).
+        mount: the laser's pose on the robot base, or a function giving it for the laser's
+            frame name at the first frame (a bag's TF tree); ``None`` (either way): at the
+            base's origin.
         world_frame: the odometry frame's name.
+        in_world: track in the world frame (``True``), in the laser frame (``False``), or as
+            the first frame says (``None``: world when it carries a pose).
     """
 
     def __init__(
         self,
         make_tracker: Callable[[str], Tracker],
-        mount: Pose2D | None = None,
+        mount: Pose2D | Callable[[str], Pose2D | None] | None = None,
         world_frame: str = "odom",
+        in_world: bool | None = None,
     ) -> None:
         self._make_tracker = make_tracker
-        self._mount = mount if mount is not None else Pose2D(0.0, 0.0, 0.0)
+        self._given_world = in_world
+        self._find_mount = mount
+        self._mount = Pose2D(0.0, 0.0, 0.0)
         self._world_frame = world_frame
         self._tracker: Tracker | None = None
         self._in_world = False
@@ -95,9 +103,15 @@ class FrameTracker:
                 stay as they were; the caller may go on with the next frame).
         """
         if self._tracker is None:
-            self._in_world = frame.pose is not None
+            given = self._given_world
+            self._in_world = frame.pose is not None if given is None else given
             self._frame_name = self._world_frame if self._in_world else frame.scan.frame_id
             self._tracker = self._make_tracker(self._frame_name)
+            found = self._find_mount
+            if callable(found):
+                found = found(frame.scan.frame_id)
+            if found is not None:
+                self._mount = found
         pose = frame.pose
         if self._in_world and pose is None:
             return TrackedFrame(result, self._tracks)

@@ -7,7 +7,12 @@ without a camera. A candidate's image stays undecoded until :meth:`BagFrames.fra
 candidate into a :class:`~lcfusion.core.frames.SensorFrame`, so candidates that a run skips
 (``--every``, resume) cost no decoding. The frame carries the camera model of the newest
 ``camera_info`` (or the one given) and the laser→camera extrinsic (the one given, or looked
-up in the bag's TF tree at the scan's and camera's frames).
+up in the bag's TF tree at the scan's and camera's frames). With ``odometry`` (tracking in
+the odometry frame) it also reads the odometry topic and TF: each frame carries the robot's
+pose at its scan's stamp (interpolated, :class:`~lcfusion.core.pose_history.PoseHistory`;
+the newest before it where the odometry of that stamp comes later in the bag, as it may
+without a camera, where a scan's frame is made as soon as it is read), and
+:meth:`BagFrames.laser_mount` gives the laser's pose on the base from the TF tree.
 
 Nothing about a single message stops the stream: a message that cannot be used (a bad scan,
 an undecodable image, no camera_info yet, an image whose size disagrees with it, no TF path)
@@ -19,6 +24,7 @@ synchroniser holds at most ``SyncConfig.max_pending`` messages per stream.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -27,6 +33,7 @@ from lcfusion.adapters.ros.messages import (
     compressed_image_from_msg,
     compressed_image_size,
     image_from_msg,
+    odometry_from_msg,
     scan_from_msg,
     stamp_of,
     transforms_from_msg,
@@ -34,9 +41,10 @@ from lcfusion.adapters.ros.messages import (
 from lcfusion.adapters.rosbag.info import TopicSelection
 from lcfusion.adapters.rosbag.reader import COMPRESSED_IMAGE_TYPE, BagMessage, BagReader
 from lcfusion.core.frames import SensorFrame
+from lcfusion.core.pose_history import PoseHistory
 from lcfusion.core.sync import StreamSynchronizer, SyncConfig, SyncReport
 from lcfusion.core.tf_tree import TfTree
-from lcfusion.core.types import CameraModel, Extrinsic, LaserScan
+from lcfusion.core.types import CameraModel, Extrinsic, LaserScan, Pose2D
 from lcfusion.errors import BagError, LcfusionError
 
 __all__ = ["BagFrames", "FrameCandidate", "WarningCallback"]
@@ -73,6 +81,7 @@ class BagFrames:
         extrinsic: the laser→camera extrinsic; ``None`` looks it up in the bag's TF tree.
         start_s / end_s: read only messages recorded in this window (seconds since the
             epoch, the bag's log time), or ``None`` for the bag's start / end.
+        odometry: read the odometry topic (and TF) too: frames carry the robot's pose.
     """
 
     def __init__(
@@ -86,6 +95,7 @@ class BagFrames:
         extrinsic: Extrinsic | None = None,
         start_s: float | None = None,
         end_s: float | None = None,
+        odometry: bool = False,
     ) -> None:
         if selection.scan is None:
             raise BagError(f"no sensor_msgs/LaserScan topic selected in {reader.path}")
@@ -102,14 +112,21 @@ class BagFrames:
         self._window = (start_s, end_s)
         self._tf = TfTree()
         self._sync: StreamSynchronizer[LaserScan, BagMessage] = StreamSynchronizer(sync)
+        self._odometry_topic = selection.odometry if odometry else None
+        self._poses = PoseHistory()
+        #: The odometry's child frame (the robot base), once an odometry message came.
+        self.base_frame: str | None = None
 
     @property
     def topics(self) -> list[str]:
         """The topics this pass reads."""
         topics = [self._scan_topic]
+        selection = self.selection
         if self.camera_mode:
-            selection = self.selection
             topics += [t for t in (selection.image, selection.camera_info) if t is not None]
+        if self._odometry_topic is not None:
+            topics.append(self._odometry_topic)
+        if self.camera_mode or self._odometry_topic is not None:
             topics += list(selection.tf)
         return topics
 
@@ -151,6 +168,8 @@ class BagFrames:
         selection = self.selection
         if topic in selection.tf:
             self._handle_tf(message)
+        elif topic == self._odometry_topic:
+            self._handle_odometry(message)
         elif topic == selection.camera_info and not self._given_camera:
             try:
                 self.camera = camera_from_msg(message.decode())
@@ -187,6 +206,29 @@ class BagFrames:
         except LcfusionError as err:
             self._warn("bad_tf", str(err), message.log_time_s, message.topic)
 
+    def _handle_odometry(self, message: BagMessage) -> None:
+        try:
+            msg = message.decode()
+            pose, _ = odometry_from_msg(msg)
+            self._poses.add(stamp_of(msg), pose)
+            self.base_frame = str(msg.child_frame_id) or self.base_frame
+        except (LcfusionError, AttributeError, ValueError) as err:
+            self._warn("bad_odometry", str(err), message.log_time_s, message.topic)
+
+    def laser_mount(self, laser_frame: str) -> Pose2D | None:
+        """The laser's planar pose on the robot base (the odometry's child frame) from the
+        bag's TF tree so far: x, y (metres), yaw (radians); ``None`` when no TF path joins
+        them (or no odometry came yet)."""
+        if self.base_frame is None:
+            return None
+        try:
+            transform = self._tf.lookup(laser_frame, self.base_frame)
+        except LcfusionError:
+            return None
+        x, y, _ = (float(v) for v in transform.translation_m)
+        rotation = transform.rotation
+        return Pose2D(x, y, math.atan2(float(rotation[1, 0]), float(rotation[0, 0])))
+
     def _decode_scan(self, message: BagMessage) -> LaserScan | None:
         try:
             return scan_from_msg(message.decode())
@@ -202,8 +244,9 @@ class BagFrames:
         the image's size disagrees with it, or no extrinsic is known.
         """
         scan, message = candidate.scan, candidate.image
+        pose = self._poses.at(scan.stamp_s) if self._odometry_topic is not None else None
         if message is None:
-            return SensorFrame(scan.stamp_s, scan, extrinsic=self._extrinsic)
+            return SensorFrame(scan.stamp_s, scan, pose=pose, extrinsic=self._extrinsic)
         stamp = candidate.image_stamp_s
         try:
             decoded = message.decode()
@@ -228,7 +271,9 @@ class BagFrames:
             except LcfusionError as err:
                 self._warn("no_extrinsic", str(err), stamp, message.topic)
                 return None
-        return SensorFrame(scan.stamp_s, scan, image, stamp, camera=camera, extrinsic=extrinsic)
+        return SensorFrame(
+            scan.stamp_s, scan, image, stamp, pose, camera=camera, extrinsic=extrinsic
+        )
 
     def _checked_camera(
         self, size: tuple[int, int], stamp_s: float | None, topic: str
