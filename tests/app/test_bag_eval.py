@@ -53,6 +53,20 @@ def test_labels_on_both_legs_are_all_recalled_with_no_cluster_left_unlabelled() 
     assert (result.skipped, result.warnings) == (0, ())
 
 
+def test_with_a_tracker_the_legs_are_covered_once_their_tracks_are_confirmed() -> None:
+    from lcfusion.core.tracking import MultiObjectTracker, TrackerConfig
+
+    samples = _samples(*(np.array(LEGS) for _ in range(4)))
+    tracker = MultiObjectTracker(TrackerConfig(birth_hits=2))
+    result = run_bag_eval(samples, localise, CONFIG, [SCANS], LABELS, tracker=tracker)
+    assert result.tracks is not None
+    # Two legs in four scans; their tracks are confirmed at the second scan.
+    assert (result.tracks.labels, result.tracks.covered) == (8, 6)
+    assert (result.tracks.identities, result.tracks.id_switches, result.tracks.tracks) == (2, 0, 2)
+    assert result.as_json()["tracks"] == result.tracks.as_json()
+    assert "tracks" not in run_bag_eval(samples, localise, CONFIG, [SCANS], LABELS).as_json()
+
+
 def test_a_label_no_cluster_comes_near_halves_the_recall() -> None:
     labels = np.array([LEGS[0], (4.0, -1.0)])
     result = run_bag_eval(_samples(labels), localise, CONFIG, [SCANS], LABELS)

@@ -36,7 +36,7 @@ def test_tracks_follow_the_contract_and_the_moving_object(moving: Path, tmp_path
     assert main(["detect-bag", str(moving), *ARGS, "--tracks", "--out", str(out)]) == 0
     records = _records(out)
     assert len(records) == 40
-    assert records[0]["tracks"] == []  # a track is confirmed after three scans
+    assert records[0]["tracks"] == []  # a track is confirmed after two scans
     object_ids = set()
     for record in records[2:]:
         tracks = record["tracks"]

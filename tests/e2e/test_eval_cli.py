@@ -196,3 +196,34 @@ def test_eval_bag_of_a_ros2_twin_gives_the_ros1_figures(
     assert {k: v for k, v in ros2.items() if k not in volatile} == {
         k: v for k, v in ros1.items() if k not in volatile
     }
+
+
+@pytest.mark.slow
+def test_eval_bag_tracks_cover_at_least_95_percent_of_the_labelled_legs(
+    leg_tracker: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    covered = labels = switches = 0
+    for bag in sorted(leg_tracker.glob("positive_*_extracted.bag")):
+        argv = ["eval", "bag", str(bag), "--labels", "/leg_cluster_positions", "--tracks"]
+        assert main([*argv, "--json"]) == 0
+        tracks = _last_json(capsys)["tracks"]
+        assert isinstance(tracks, dict)
+        assert set(tracks) == {
+            "coverage", "labels", "covered", "id_switches", "identities", "tracks"
+        }  # fmt: skip
+        covered += tracks["covered"]
+        labels += tracks["labels"]
+        switches += tracks["id_switches"]
+    assert labels == 1164
+    print(f"\nleg_tracker positive_*: {covered}/{labels} legs covered by a track "
+          f"({covered / labels:.3f}), {switches} id switches")  # fmt: skip
+    assert covered / labels >= 0.95
+
+
+def test_eval_bag_tracks_need_one_scan_topic(
+    leg_tracker: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["eval", "bag", str(leg_tracker / "negative_2.bag"), "--tracks"]) == 2
+    err = capsys.readouterr().err
+    assert "--tracks follows one laser" in err
+    assert "--scan-topic" in err

@@ -13,7 +13,11 @@ a scan the localiser rejects) is skipped with a warning naming its topic and ind
 goes on. The composition root (:func:`lcfusion.app.bootstrap.evaluate_bag`) opens the bag and
 hands this service the samples and the localiser.
 
-Frames and units: centroids and labels are (x, y) in the laser frame, metres.
+With a :class:`~lcfusion.core.ports.Tracker`, the clusters of each scan also feed it, and
+its confirmed tracks are scored against the labels (:mod:`lcfusion.core.track_coverage`: the
+labels a track covers within the radius, and id switches).
+
+Frames and units: centroids, labels and tracks are (x, y) in the laser frame, metres.
 """
 
 from __future__ import annotations
@@ -26,8 +30,10 @@ from typing import Protocol
 import numpy as np
 
 from lcfusion.core.clustering import ClusteringConfig
-from lcfusion.core.ports import Localiser
+from lcfusion.core.ports import Localiser, Tracker
 from lcfusion.core.position_recall import DEFAULT_RADIUS_M, RecallSummary, match_positions
+from lcfusion.core.track_coverage import TrackCoverage, TrackCoverageScorer
+from lcfusion.core.tracking import Measurement
 from lcfusion.core.types import FloatArray, LaserScan
 from lcfusion.errors import EvaluationError, LcfusionError
 
@@ -66,6 +72,7 @@ class BagEvalResult:
         radius_m: the match radius, metres.
         skipped: samples that could not be used (not in ``summary``).
         warnings: why each skipped sample was skipped, naming its topic and index.
+        tracks: the tracks' coverage of the labels, or ``None`` when the run did not track.
     """
 
     summary: RecallSummary
@@ -75,6 +82,7 @@ class BagEvalResult:
     radius_m: float
     skipped: int = 0
     warnings: tuple[str, ...] = ()
+    tracks: TrackCoverage | None = None
 
     @property
     def scans(self) -> int:
@@ -102,8 +110,9 @@ class BagEvalResult:
         return self.summary.unlabelled_clusters_per_scan
 
     def as_json(self) -> dict[str, object]:
-        """The result as JSON-ready values (counts, rates, topics, settings, warnings)."""
-        return {
+        """The result as JSON-ready values (counts, rates, topics, settings, warnings; the
+        tracks' coverage under ``tracks`` when the run tracked)."""
+        document: dict[str, object] = {
             "recall": self.recall,
             "unlabelled_clusters_per_scan": self.unlabelled_clusters_per_scan,
             "clusters_per_scan": self.clusters_per_scan,
@@ -119,6 +128,9 @@ class BagEvalResult:
             "clustering": self.clustering.model_dump(),
             "warnings": list(self.warnings),
         }
+        if self.tracks is not None:
+            document["tracks"] = self.tracks.as_json()
+        return document
 
 
 def _centroids_xy(
@@ -129,6 +141,10 @@ def _centroids_xy(
     return np.array([c.centroid_laser_m[:2] for c in clusters], dtype=np.float64).reshape(-1, 2)
 
 
+def _measurements(centroids: FloatArray) -> list[Measurement]:
+    return [Measurement(float(x), float(y)) for x, y in centroids]
+
+
 def run_bag_eval(
     samples: Iterable[ScanSample],
     localiser: Localiser,
@@ -136,8 +152,9 @@ def run_bag_eval(
     scan_topics: Sequence[str],
     labels_topic: str | None = None,
     radius_m: float = DEFAULT_RADIUS_M,
+    tracker: Tracker | None = None,
 ) -> BagEvalResult:
-    """Localise every sample's scan and score its clusters against its labels.
+    """Localise every sample's scan and score its clusters (and tracks) against its labels.
 
     Args:
         samples: the scans to evaluate, with their labels (see :class:`ScanSample`).
@@ -145,7 +162,10 @@ def run_bag_eval(
         clustering: the clustering settings handed to ``localiser``.
         scan_topics: the topics the samples come from (reported in the result).
         labels_topic: the topic of the labels, or ``None`` (reported in the result).
-        radius_m: the largest centroid-to-label distance of a match, metres.
+        radius_m: the largest centroid-to-label (and track-to-label) distance of a match,
+            metres.
+        tracker: follows the clusters scan by scan, its tracks scored against the labels;
+            ``None`` for clusters only.
 
     Raises:
         EvaluationError: a radius that is not a positive finite distance.
@@ -154,6 +174,7 @@ def run_bag_eval(
         raise EvaluationError(f"radius_m must be a positive finite distance, got {radius_m}")
     summary = RecallSummary()
     warnings: list[str] = []
+    coverage = TrackCoverageScorer(radius_m) if tracker is not None else None
     for sample in samples:
         try:
             scan, labels = sample.decode()
@@ -161,10 +182,15 @@ def run_bag_eval(
             counts = match_positions(
                 centroids, labels if labels is not None else np.zeros((0, 2)), radius_m
             )
+            tracks = (
+                None if tracker is None else tracker.update(scan.stamp_s, _measurements(centroids))
+            )
         except LcfusionError as err:
             warnings.append(f"skipped message {sample.index} of {sample.topic}: {err}")
             continue
         summary = summary.add(counts)
+        if coverage is not None and tracks is not None and labels is not None:
+            coverage.add(labels, tracks)
     return BagEvalResult(
         summary=summary,
         scan_topics=tuple(scan_topics),
@@ -173,4 +199,5 @@ def run_bag_eval(
         radius_m=radius_m,
         skipped=len(warnings),
         warnings=tuple(warnings),
+        tracks=None if coverage is None else coverage.summary,
     )

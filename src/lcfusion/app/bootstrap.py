@@ -72,6 +72,7 @@ if TYPE_CHECKING:
     from lcfusion.core.clustering import ClusteringConfig
     from lcfusion.core.detection_metrics import MatchConfig
     from lcfusion.core.navigation.trajectory import TrajectorySample
+    from lcfusion.core.tracking import TrackerConfig
 
 __all__ = [
     "DetectorCache",
@@ -570,6 +571,7 @@ def evaluate_bag(
     clustering: ClusteringConfig | None = None,
     radius_m: float | None = None,
     engine: str | None = None,
+    tracking: TrackerConfig | None = None,
 ) -> BagEvalResult:
     """Score the laser localisation on a bag against its labelled positions.
 
@@ -588,12 +590,15 @@ def evaluate_bag(
             :data:`lcfusion.core.position_recall.DEFAULT_RADIUS_M`, 0.15 m).
         engine: the localisation engine (``"auto"``, ``"numpy"``, ``"numba"``), replacing
             ``clustering.engine`` when given.
+        tracking: also track the clusters with these settings (laser frame) and score the
+            tracks against the labels, or ``None``.
 
     Raises:
         BagError: a missing or unreadable bag, a named topic that is not in it (the message
             lists the topics present) or has the wrong message type, no LaserScan topic,
             several LaserScan topics with labels but no ``scan_topic``, label and scan
             counts that differ.
+        ConfigError: ``tracking`` with several LaserScan topics (tracks follow one laser).
         ClusteringError: an unknown engine, or ``"numba"`` without numba installed.
         EvaluationError: a radius that is not a positive finite distance.
     """
@@ -610,6 +615,17 @@ def evaluate_bag(
         config = config.model_copy(update={"engine": engine})
     with BagReader(bag_path) as reader:
         topics = select_eval_topics(reader, labels_topic, scan_topic)
+        tracker = None
+        if tracking is not None:
+            if len(topics.scan_topics) > 1:
+                msg = (
+                    f"--tracks follows one laser, but {reader.path} has the LaserScan topics "
+                    f"{list(topics.scan_topics)}: pass --scan-topic"
+                )
+                raise ConfigError(msg)
+            from lcfusion.core.tracking import MultiObjectTracker
+
+            tracker = MultiObjectTracker(tracking, frame="laser")
         return run_bag_eval(
             eval_samples(reader, topics),
             localiser,
@@ -617,6 +633,7 @@ def evaluate_bag(
             topics.scan_topics,
             topics.labels_topic,
             DEFAULT_RADIUS_M if radius_m is None else radius_m,
+            tracker,
         )
 
 
@@ -1221,8 +1238,10 @@ def evaluate_bag_preset(
     preset: str = "lcfusion",
     config_path: str | Path | None = None,
     radius_m: float = 0.15,
+    tracks: bool = False,
 ) -> BagEvalResult:
-    """Run ``lcfusion eval bag`` with a preset's clustering (or a settings file's).
+    """Run ``lcfusion eval bag`` with a preset's clustering (or a settings file's); with
+    ``tracks``, its tracker settings too (the ``tracking:`` section).
 
     Raises:
         ConfigError: an unknown preset or an invalid settings file.
@@ -1239,5 +1258,11 @@ def evaluate_bag_preset(
         raise ConfigError(f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
     clustering = config.pipeline.clustering
     return evaluate_bag(
-        bag_path, labels_topic, scan_topic, clustering, radius_m, engine=clustering.engine
+        bag_path,
+        labels_topic,
+        scan_topic,
+        clustering,
+        radius_m,
+        engine=clustering.engine,
+        tracking=config.tracking if tracks else None,
     )

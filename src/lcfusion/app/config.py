@@ -25,7 +25,7 @@ A detector settings file (every key optional; shown with its defaults)::
       reuse: {enabled: false, max_motion_m: 0.05, max_age_s: 1.0}
     tracking:                      # detect-bag --tracks (lcfusion.core.tracking)
       gate_m: 0.5                  # largest predicted-to-measured distance matched, m
-      birth_hits: 3                # matches in a row that confirm a track (its id then)
+      birth_hits: 2                # matches in a row that confirm a track (its id then)
       death_misses: 5              # misses in a row a confirmed track survives
       accel_std_mps2: 1.0          # white-acceleration process noise
       position_std_m: 0.05         # measurement noise of a centroid

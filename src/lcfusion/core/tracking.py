@@ -67,7 +67,7 @@ class TrackerConfig(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     gate_m: float = Field(default=0.5, gt=0.0)
-    birth_hits: int = Field(default=3, ge=1)
+    birth_hits: int = Field(default=2, ge=1)
     death_misses: int = Field(default=5, ge=0)
     accel_std_mps2: float = Field(default=1.0, ge=0.0)
     position_std_m: float = Field(default=0.05, gt=0.0)

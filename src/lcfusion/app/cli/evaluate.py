@@ -121,6 +121,12 @@ def register(subparsers: Any) -> None:
         default="lcfusion",
         help="whose clustering (default lcfusion)",
     )
+    bag.add_argument(
+        "--tracks",
+        action="store_true",
+        help="also track the clusters (the tracking: section of --config) and score the "
+        "tracks: labels covered by a confirmed track within --radius, id switches",
+    )
     bag.add_argument("--json", action="store_true", help="print the figures as JSON")
     bag.set_defaults(handler=eval_bag_command)
 
@@ -194,6 +200,7 @@ def eval_bag_command(args: argparse.Namespace) -> int:
         preset=args.preset,
         config_path=args.config,
         radius_m=args.radius,
+        tracks=args.tracks,
     )
     document = result.as_json()
     recall = document.get("recall")
@@ -201,6 +208,13 @@ def eval_bag_command(args: argparse.Namespace) -> int:
         f"scans: {document['scans']}   recall: {'–' if recall is None else f'{recall:.3f}'}   "
         f"unlabelled clusters per scan: {document['unlabelled_clusters_per_scan']:.2f}"
     )
+    if result.tracks is not None:
+        coverage = result.tracks.coverage
+        print(
+            f"tracks: coverage {'–' if coverage is None else f'{coverage:.3f}'} "
+            f"({result.tracks.covered} of {result.tracks.labels} labels)   "
+            f"id switches: {result.tracks.id_switches}   tracks: {result.tracks.tracks}"
+        )
     if args.json:
         print(json.dumps(document, allow_nan=False))
     return 0
