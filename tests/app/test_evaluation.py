@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,13 +17,23 @@ from lcfusion.app.evaluation import (
     PRESETS,
     EvalSimOptions,
     Preset,
+    PresetSettings,
     SceneFrames,
+    merge_scene_scores,
     run_evaluation,
+    score_scene,
 )
 from lcfusion.core.detection_metrics import MatchConfig
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
-from lcfusion.core.ground_truth import FrameTruth, ObjectTruth, TruthFrame, footprint_distance_m
+from lcfusion.core.ground_truth import (
+    NO_LABEL,
+    FrameTruth,
+    ObjectTruth,
+    TruthFrame,
+    footprint_distance_m,
+)
 from lcfusion.core.ports import FrameDetector
+from lcfusion.core.tracking_metrics import TrackingCounts
 from lcfusion.core.types import (
     BoxProposal,
     CameraModel,
@@ -29,6 +41,7 @@ from lcfusion.core.types import (
     Detection,
     Extrinsic,
     LaserScan,
+    Pose2D,
     Transform3D,
 )
 from lcfusion.errors import EvaluationError
@@ -233,3 +246,63 @@ def test_the_report_writes_metrics_json_markdown_plots_and_gallery(tmp_path: Pat
     assert "lcfusion eval sim --scenes 1" in report
     assert "gallery/bad_00.png" in files
     assert not any(name.startswith("gallery/good") for name in files)
+
+
+class _RecordingAccumulator:
+    """A TrackingAccumulator that keeps every frame it is given."""
+
+    def __init__(self) -> None:
+        self.frames: list[tuple[list[str], list[int], np.ndarray]] = []
+
+    def update(self, object_ids: Any, track_ids: Any, distances: np.ndarray, /) -> None:
+        self.frames.append((list(object_ids), list(track_ids), np.array(distances)))
+
+    def counts(self) -> TrackingCounts:
+        return TrackingCounts(frames=len(self.frames))
+
+
+def _cluster(label: int, x: float, y: float) -> Cluster:
+    c = np.array([x, y, 0.0])
+    return Cluster(label, c[None], c[None], np.zeros(1, np.int64), c, x, 0.0, 0.0, 0.0)
+
+
+def test_tracks_are_counted_against_the_objects_the_laser_sees_walls_left_out() -> None:
+    faint = dataclasses.replace(truth_object("obstacle_0", NO_LABEL), laser_beams=2)
+    clusters = [_cluster(0, 1.76, 0.0), _cluster(1, 4.9, 0.0), _cluster(2, 3.0, 1.5)]
+
+    def build(_camera: CameraModel, _extrinsic: Extrinsic) -> FrameDetector:
+        def detect(frame: SensorFrame, /) -> FrameResult:
+            found = dataclasses.replace(on_object("carton", BOX), cluster=clusters[0])
+            return FrameResult(frame.stamp_s, clusters, clusters[:1], [found], {"total": 1.0})
+
+        return detect
+
+    frames = (
+        TruthFrame(
+            dataclasses.replace(sensor_frame(i * 0.1), pose=Pose2D(0.0, 0.0, 0.0)),
+            FrameTruth(i * 0.1, (truth_object(), faint), scene="s"),
+            0.1,
+        )
+        for i in range(4)
+    )
+    walled = SceneFrames("s", "static", frames, laser_x_m=0.0, room_m=(-5.0, 5.0, -5.0, 5.0))
+    accumulators: list[_RecordingAccumulator] = []
+
+    def make() -> _RecordingAccumulator:
+        accumulators.append(_RecordingAccumulator())
+        return accumulators[-1]
+
+    score = score_scene(walled, [Preset("p", DetectorConfig(), build)], tracking=make)
+    [acc] = accumulators
+    assert score.tracking == {"p": TrackingCounts(frames=4)}
+    first, *later = acc.frames
+    assert first[:2] == (["object_0"], [])  # no confirmed track yet; the faint one left out
+    for object_ids, track_ids, distances in later:
+        # The object's track and the one in free space (a false positive); not the wall's.
+        assert object_ids == ["object_0"]
+        assert len(track_ids) == 2
+        assert distances[0, 0] == 0.0
+        assert np.isnan(distances[0, 1])
+    # The scored detections carry their track's label.
+    metrics = merge_scene_scores([score], [PresetSettings("p", DetectorConfig())]).metrics["p"]
+    assert metrics.track_label_accuracy == metrics.label_accuracy == 1.0

@@ -183,7 +183,7 @@ def test_the_vote_holds_its_label_through_flicker_and_changes_on_a_sustained_lea
 
 
 def test_a_track_carries_the_vote_of_its_observations() -> None:
-    tracker = MultiObjectTracker(TrackerConfig(birth_hits=1))
+    tracker = MultiObjectTracker(TrackerConfig(birth_hits=1, hysteresis=1.5))
     labels = ["carton", "crate", "carton", "carton", "crate", "carton"]
     for k, label in enumerate(labels):
         other = "crate" if label == "carton" else "carton"

@@ -30,6 +30,13 @@ HEADLINE = {
     "label_changes_per_min",
     "frames",
     "objects",
+    "mota",
+    "motp_m",
+    "idf1",
+    "id_switches",
+    "label_accuracy_per_frame",
+    "track_label_accuracy",
+    "track_label_changes_per_min",
 }
 
 
@@ -60,6 +67,10 @@ def test_eval_sim_scores_both_presets_and_writes_truth_beside_the_detections(
         assert set(figures) >= HEADLINE
         assert figures["frames"] > 0
         assert figures["objects"] > 0
+        assert 0.0 < figures["mota"] <= 1.0
+        assert 0.0 < figures["idf1"] <= 1.0
+        assert figures["motp_m"] < 0.3
+        assert figures["label_accuracy_per_frame"] == figures["label_accuracy"]
     assert presets["thesis"]["frames"] == presets["lcfusion"]["frames"]
     metrics = json.loads((out / "metrics.json").read_text())
     assert [s["kind"] for s in metrics["scenes"]] == ["static", "drive"]
@@ -67,6 +78,8 @@ def test_eval_sim_scores_both_presets_and_writes_truth_beside_the_detections(
     report = (out / "report.md").read_text()
     assert "| thesis |" in report
     assert "| lcfusion |" in report
+    assert "## Tracks" in report
+    assert metrics["presets"]["lcfusion"]["mota"] == presets["lcfusion"]["mota"]
     assert "lcfusion eval sim --scenes 2 --seed 0" in report
     for plot in ("confusion_thesis", "iou_histogram", "distance_error", "class_precision_recall"):
         assert (out / "plots" / f"{plot}.png").stat().st_size > 0

@@ -73,6 +73,7 @@ if TYPE_CHECKING:
     from lcfusion.core.detection_metrics import MatchConfig
     from lcfusion.core.navigation.trajectory import TrajectorySample
     from lcfusion.core.tracking import TrackerConfig
+    from lcfusion.core.tracking_metrics import TrackingAccumulator
 
 __all__ = [
     "DetectorCache",
@@ -1212,8 +1213,29 @@ def _eval_scene(
     recorder_for = None
     if scenes_dir is not None:
         recorder_for = functools.partial(_eval_scene_files, scenes_dir, mcap)
-    scene = SceneFrames(name, kind, truth_frames(scenario, poses))
-    return score_scene(scene, presets, match, recorder_for, gallery_size)
+    room = scenario.room
+    scene = SceneFrames(
+        name,
+        kind,
+        truth_frames(scenario, poses),
+        laser_x_m=scenario.laser.x_m,
+        room_m=(room.x_min_m, room.x_max_m, room.y_min_m, room.y_max_m),
+    )
+    return score_scene(
+        scene, presets, match, recorder_for, gallery_size, tracking=_mot_accumulator()
+    )
+
+
+def _mot_accumulator() -> Callable[[], TrackingAccumulator] | None:
+    """What counts an evaluation's tracks (``motmetrics``), or ``None`` where it is not
+    installed (the tracking figures are then ``null``, and ``eval sim`` says why)."""
+    import importlib.util
+
+    if importlib.util.find_spec("motmetrics") is None:
+        return None
+    from lcfusion.adapters.mot import MotAccumulator
+
+    return MotAccumulator
 
 
 def _eval_scene_files(scenes_dir: Path, mcap: bool, name: str) -> SceneRecorder:

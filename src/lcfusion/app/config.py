@@ -31,7 +31,7 @@ A detector settings file (every key optional; shown with its defaults)::
       position_std_m: 0.05         # measurement noise of a centroid
       initial_speed_std_mps: 1.0
       forgetting: 0.9              # vote factor per scored observation
-      hysteresis: 1.5              # lead a new label needs over the current one
+      hysteresis: 1.0              # lead a new label needs over the current one (1: any)
 
 :func:`load_config` reads any such model; other application settings (bag runs, missions)
 reuse it with their own pydantic schema.

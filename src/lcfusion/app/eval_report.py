@@ -6,9 +6,11 @@ Files, in the output folder:
   "wall_seconds", "workers", "presets": {name: {<headline figures>, "per_class": {label:
   {"precision", "recall", "f1", "objects", "detections"}}, "confusion": {"truth",
   "predicted", "counts"}, "config": <detector settings>}}}`` (figures as in
-  :mod:`lcfusion.core.detection_metrics`; ``null`` where undefined; ``wall_seconds`` and
+  :mod:`lcfusion.core.detection_metrics`, the tracking ones as in
+  :mod:`lcfusion.core.tracking_metrics`; ``null`` where undefined; ``wall_seconds`` and
   ``workers`` say how long the scenes took and how many ran at once);
-* ``report.md`` — one line per preset, the per-class figures, the plots and the gallery;
+* ``report.md`` — one line per preset, its tracks' figures, the per-class figures, the plots
+  and the gallery;
 * ``plots/`` — ``confusion_<preset>.png``, ``iou_histogram.png``, ``distance_error.png``,
   ``class_precision_recall.png``;
 * ``gallery/`` — ``<preset>_<k>.png``: the worst frames with the ground-truth box (green) and
@@ -40,9 +42,10 @@ def metrics_document(
     """The ``metrics.json`` document (module docstring); ``catalogue`` names the photos used."""
     presets: dict[str, object] = {}
     configs = {p.name: p.config.model_dump(mode="json") for p in result.presets}
+    headline = result.headline()
     for name, metrics in result.metrics.items():
         presets[name] = {
-            **metrics.headline(),
+            **headline[name],
             "per_class": {
                 label: {
                     "precision": c.precision,
@@ -110,6 +113,34 @@ _HEADER = (
 )
 
 
+def _tracks_section(result: EvalResult) -> list[str]:
+    """The tracks' figures per preset (nothing when the evaluation did not track)."""
+    if not result.tracking:
+        return []
+    lines = [
+        "## Tracks",
+        "",
+        "Each preset tracks its clusters in the odometry frame; a confirmed track matches an "
+        "object the laser sees when it lies within 0.3 m of its footprint (tracks on the walls "
+        "that match nothing are left out). Label figures: the detections' own (per frame) and "
+        "their tracks' vote.",
+        "",
+        "| preset | MOTA | MOTP m | IDF1 | id switches | label accuracy (per frame → tracks) "
+        "| label changes / min (per frame → tracks) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, m in result.metrics.items():
+        t = result.tracking.get(name)
+        if t is None:
+            continue
+        lines.append(
+            f"| {name} | {_fmt(t.mota)} | {_fmt(t.motp_m, 4)} | {_fmt(t.idf1)} | {t.switches} "
+            f"| {_fmt(m.label_accuracy)} → {_fmt(m.track_label_accuracy)} "
+            f"| {_fmt(m.label_changes_per_min, 2)} → {_fmt(m.track_label_changes_per_min, 2)} |"
+        )
+    return [*lines, ""]
+
+
 def report_markdown(
     result: EvalResult,
     match: MatchConfig,
@@ -139,6 +170,7 @@ def report_markdown(
         _HEADER,
         *(_row(name, m) for name, m in result.metrics.items()),
         "",
+        *_tracks_section(result),
         "## Per class",
         "",
     ]

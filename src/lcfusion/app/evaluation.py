@@ -35,9 +35,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
+import numpy as np
+
 from lcfusion.app.bag_run import DetectorFactory
 from lcfusion.app.config import DetectorConfig
 from lcfusion.app.pipeline import PipelineConfig
+from lcfusion.app.tracking import FrameTracker, laser_points_in_world
 from lcfusion.core.batch import TaskOutcome, TaskT
 from lcfusion.core.clustering import ClusteringConfig, SelectionMode
 from lcfusion.core.detection_metrics import (
@@ -51,7 +54,13 @@ from lcfusion.core.frames import FrameRecord, SensorFrame
 from lcfusion.core.ground_truth import FrameTruth, TruthFrame
 from lcfusion.core.ports import FrameDetector, WorkerPool
 from lcfusion.core.proposals import ProposalConfig
-from lcfusion.core.types import UInt8Image
+from lcfusion.core.tracking import MultiObjectTracker, Track
+from lcfusion.core.tracking_metrics import (
+    TrackingAccumulator,
+    TrackingCounts,
+    footprint_distances,
+)
+from lcfusion.core.types import Pose2D, UInt8Image
 from lcfusion.core.voting import VotingScheme
 from lcfusion.errors import EvaluationError
 
@@ -183,11 +192,79 @@ class Preset(PresetSettings):
 
 @dataclass(frozen=True)
 class SceneFrames:
-    """One scene to evaluate: its name, how it was made, and its frames (consumed once)."""
+    """One scene to evaluate: its name, how it was made, and its frames (consumed once).
+
+    Attributes:
+        name / kind / frames: the scene, how it was made, its frames.
+        laser_x_m: the laser's mount ahead of the robot base, metres (tracks in ``odom``).
+        room_m: the room's walls ``(x_min, x_max, y_min, y_max)`` (world frame, metres):
+            tracks on them are not ground truth and, matching no object, are left out of the
+            tracking figures; ``None``: no walls.
+    """
 
     name: str
     kind: str
     frames: Iterable[TruthFrame]
+    laser_x_m: float = 0.0
+    room_m: tuple[float, float, float, float] | None = None
+
+
+#: The tracking figures of an evaluation that did not track (all ``None``).
+_NO_TRACKS = TrackingCounts()
+
+#: Objects the laser hits with fewer beams than this are not tracking ground truth (DBSCAN
+#: needs three points for a cluster).
+MIN_TRACKED_BEAMS = 3
+#: The largest distance between a track and an object's footprint that matches, metres.
+TRACK_MATCH_M = 0.3
+#: A track this close to a wall (or beyond it) that matches no object is on the wall, metres.
+WALL_MARGIN_M = 0.3
+
+
+class _SceneTracks:
+    """One preset's tracks over a scene and their CLEAR-MOT counts (see :func:`score_scene`)."""
+
+    def __init__(
+        self, scene: SceneFrames, config: DetectorConfig, accumulator: TrackingAccumulator
+    ) -> None:
+        self._mount = Pose2D(scene.laser_x_m, 0.0, 0.0)
+        self._room = scene.room_m
+        self._accumulator = accumulator
+        self.tracker = FrameTracker(
+            lambda name: MultiObjectTracker(config.tracking, frame=name),
+            mount=self._mount,
+            in_world=True,
+        )
+
+    def _on_wall(self, x_m: float, y_m: float) -> bool:
+        if self._room is None:
+            return False
+        x_min, x_max, y_min, y_max = self._room
+        margin = WALL_MARGIN_M
+        inside = x_min + margin < x_m < x_max - margin and y_min + margin < y_m < y_max - margin
+        return not inside
+
+    def score(self, truth: FrameTruth, frame: SensorFrame, tracks: Sequence[Track]) -> None:
+        """Count one frame: the objects the laser sees against the confirmed tracks."""
+        if frame.pose is None:
+            return
+        objects = [o for o in truth.objects if o.laser_beams >= MIN_TRACKED_BEAMS]
+        footprints = [
+            laser_points_in_world(o.footprint_laser_m, frame.pose, self._mount) for o in objects
+        ]
+        positions = np.array([t.position_m for t in tracks], dtype=np.float64).reshape(-1, 2)
+        distances = footprint_distances(footprints, positions, TRACK_MATCH_M)
+        kept = [
+            j
+            for j, (x, y) in enumerate(positions)
+            if np.isfinite(distances[:, j]).any() or not self._on_wall(float(x), float(y))
+        ]
+        track_ids = [int(tracks[j].id or 0) for j in kept]
+        self._accumulator.update([o.object_id for o in objects], track_ids, distances[:, kept])
+
+    def counts(self) -> TrackingCounts:
+        """The scene's counts."""
+        return self._accumulator.counts()
 
 
 class SceneRecorder(Protocol):
@@ -244,6 +321,8 @@ class EvalResult:
         wall_s: wall-clock seconds of the scenes' evaluation.
         presets: the presets' names and settings, in preset order.
         workers: how many scenes were evaluated at once.
+        tracking: per preset, its tracks' CLEAR-MOT and identity counts over every scene
+            (empty when the evaluation did not track).
     """
 
     metrics: dict[str, DetectionMetrics]
@@ -253,10 +332,15 @@ class EvalResult:
     wall_s: float
     presets: tuple[PresetSettings, ...] = field(default=())
     workers: int = 1
+    tracking: dict[str, TrackingCounts] = field(default_factory=dict)
 
     def headline(self) -> dict[str, dict[str, float | int | None]]:
-        """``{preset: {figure: value}}``: the ``--json`` line's ``presets`` entry."""
-        return {name: m.headline() for name, m in self.metrics.items()}
+        """``{preset: {figure: value}}``: the ``--json`` line's ``presets`` entry (the
+        tracking figures ``None`` when the evaluation did not track)."""
+        return {
+            name: {**m.headline(), **self.tracking.get(name, _NO_TRACKS).headline()}
+            for name, m in self.metrics.items()
+        }
 
 
 def _worst_item(preset: str, score: FrameScore) -> tuple[float, int, str, str]:
@@ -352,6 +436,8 @@ class SceneScore:
         scorers: per preset (in preset order), the scorer of this scene's frames alone.
         gallery: per preset, this scene's worst frames with their ranks (scene position 0),
             worst first.
+        tracking: per preset, the CLEAR-MOT and identity counts of its tracks (empty when
+            the scene was scored without tracking).
     """
 
     name: str
@@ -359,6 +445,7 @@ class SceneScore:
     frames: int
     scorers: dict[str, DetectionScorer]
     gallery: dict[str, tuple[tuple[GalleryRank, GalleryItem], ...]]
+    tracking: dict[str, TrackingCounts] = field(default_factory=dict)
 
 
 def _check_presets(presets: Sequence[PresetSettings]) -> None:
@@ -376,8 +463,16 @@ def score_scene(
     recorder_for: Callable[[str], SceneRecorder] | None = None,
     gallery_size: int = 8,
     progress: Callable[[str, int], None] | None = None,
+    tracking: Callable[[], TrackingAccumulator] | None = None,
 ) -> SceneScore:
     """Score every preset on every frame of one scene: the one implementation of scoring.
+
+    With ``tracking`` (it makes the counter of one preset's tracks), every preset also tracks
+    the scene's clusters in the odometry frame (its ``tracking`` settings): the detections
+    it is scored on carry their track's label (``track_label_accuracy``), and its confirmed
+    tracks are counted against the objects the laser sees (:data:`MIN_TRACKED_BEAMS`), a
+    track matching an object within :data:`TRACK_MATCH_M` of its footprint; tracks on the
+    walls that match nothing are left out.
 
     Args:
         scene: the scene, a one-pass stream of frames with ground truth.
@@ -387,11 +482,17 @@ def score_scene(
             the scene ends, also on error), or ``None``.
         gallery_size: worst frames kept per preset.
         progress: called with (scene name, frames so far) after each frame.
+        tracking: makes a tracking counter (``None``: no tracking figures).
 
     Raises:
         EvaluationError: a frame without image, camera or extrinsic.
     """
     recorder = recorder_for(scene.name) if recorder_for is not None else None
+    tracks = (
+        {p.name: _SceneTracks(scene, p.config, tracking()) for p in presets}
+        if tracking is not None
+        else {}
+    )
     scorers = {p.name: DetectionScorer(match) for p in presets}
     galleries = {p.name: _Gallery(p.name, gallery_size) for p in presets}
     detectors: dict[str, FrameDetector] = {}
@@ -413,11 +514,21 @@ def score_scene(
                     detector = preset.detector_for(frame.camera, frame.extrinsic)
                     detectors[preset.name] = detector
                 result = detector(frame)
+                scene_tracks = tracks.get(preset.name)
+                frame_tracks = None
+                if scene_tracks is not None:
+                    tracked = scene_tracks.tracker.update(frame, result)
+                    result, frame_tracks = tracked.result, tracked.tracks
+                    scene_tracks.score(item.truth, frame, frame_tracks)
                 score = scorers[preset.name].add(item.truth, result, item.period_s)
                 galleries[preset.name].offer(item.truth, score, frame.image)
                 if recorder is not None:
                     record = FrameRecord(
-                        result, index=index, image_stamp_s=frame.image_stamp_s, pose=frame.pose
+                        result,
+                        index=index,
+                        image_stamp_s=frame.image_stamp_s,
+                        pose=frame.pose,
+                        tracks=frame_tracks,
                     )
                     recorder.detections(preset.name, frame, record)
             count = index + 1
@@ -432,6 +543,7 @@ def score_scene(
         count,
         scorers,
         {name: gallery.entries() for name, gallery in galleries.items()},
+        {name: scene_tracks.counts() for name, scene_tracks in tracks.items()},
     )
 
 
@@ -463,7 +575,10 @@ def merge_scene_scores(
     _check_presets(presets)
     scorers = {p.name: DetectionScorer(match) for p in presets}
     galleries = {p.name: _Gallery(p.name, gallery_size) for p in presets}
+    tracking: dict[str, TrackingCounts] = {}
     for position, scene in enumerate(scores):
+        for name, counts in scene.tracking.items():
+            tracking[name] = tracking.get(name, TrackingCounts()) + counts
         for name, scorer in scorers.items():
             if name not in scene.scorers:
                 raise EvaluationError(f"scene {scene.name!r} has no score of preset {name!r}")
@@ -483,6 +598,7 @@ def merge_scene_scores(
         wall_s=wall_s,
         presets=tuple(presets),
         workers=workers,
+        tracking=tracking,
     )
 
 
@@ -493,6 +609,7 @@ def run_evaluation(
     recorder_for: Callable[[str], SceneRecorder] | None = None,
     gallery_size: int = 8,
     progress: Callable[[str, int], None] | None = None,
+    tracking: Callable[[], TrackingAccumulator] | None = None,
 ) -> EvalResult:
     """Score every preset on every frame of every scene, in this process, scene by scene.
 
@@ -504,6 +621,7 @@ def run_evaluation(
         recorder_for: opens the files of a scene by name (ground truth, records), or ``None``.
         gallery_size: worst frames kept per preset.
         progress: called with (scene name, frames so far) after each frame.
+        tracking: makes a tracking counter per scene and preset (see :func:`score_scene`).
 
     Raises:
         EvaluationError: no preset, repeated preset names, or a frame without image,
@@ -512,7 +630,8 @@ def run_evaluation(
     _check_presets(presets)
     start = time.perf_counter()
     scores = [
-        score_scene(scene, presets, match, recorder_for, gallery_size, progress) for scene in scenes
+        score_scene(scene, presets, match, recorder_for, gallery_size, progress, tracking)
+        for scene in scenes
     ]
     return merge_scene_scores(
         scores, presets, match, gallery_size, wall_s=time.perf_counter() - start

@@ -22,12 +22,14 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from lcfusion.core.frames import FrameResult, SensorFrame
 from lcfusion.core.ports import Tracker
 from lcfusion.core.tracking import Measurement, Track
-from lcfusion.core.types import Detection, Pose2D
+from lcfusion.core.types import Detection, FloatArray, Pose2D
 
-__all__ = ["FrameTracker", "TrackedFrame"]
+__all__ = ["FrameTracker", "TrackedFrame", "laser_points_in_world"]
 
 
 @dataclass(frozen=True)
@@ -35,8 +37,8 @@ class TrackedFrame:
     """A frame's result after tracking.
 
     Attributes:
-        result: the detector's result, each detection carrying its ``track_id`` (``None``
-            while its track is tentative).
+        result: the detector's result, each detection carrying its ``track_id`` and
+            ``track_label`` (``None`` while its track is tentative).
         tracks: the confirmed tracks after the frame.
     """
 
@@ -50,6 +52,13 @@ def _place(pose: Pose2D, mount: Pose2D, x_m: float, y_m: float) -> tuple[float, 
     bx, by = mount.x_m + cm * x_m - sm * y_m, mount.y_m + sm * x_m + cm * y_m
     cp, sp = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
     return pose.x_m + cp * bx - sp * by, pose.y_m + sp * bx + cp * by
+
+
+def laser_points_in_world(points_m: FloatArray, pose: Pose2D, mount: Pose2D) -> FloatArray:
+    """(K, 2) laser-frame points in the world frame (``pose ∘ mount``), metres: where the
+    tracks of a world-frame run put them."""
+    points = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+    return np.array([_place(pose, mount, float(x), float(y)) for x, y in points]).reshape(-1, 2)
 
 
 class FrameTracker:
@@ -133,11 +142,16 @@ def _tally(detection: Detection) -> Sequence[tuple[str, float]]:
 
 
 def _with_track_ids(result: FrameResult, tracks: Sequence[Track]) -> FrameResult:
-    """``result`` with each detection's ``track_id`` (its cluster's confirmed track)."""
+    """``result`` with each detection's ``track_id`` and ``track_label`` (its cluster's
+    confirmed track's)."""
     index_of = {cluster.label: index for index, cluster in enumerate(result.clusters)}
-    track_of = {t.measurement: t.id for t in tracks if t.measurement is not None}
-    detections = [
-        dataclasses.replace(d, track_id=track_of.get(index_of.get(d.cluster.label, -1)))
-        for d in result.detections
-    ]
+    track_of = {t.measurement: t for t in tracks if t.measurement is not None and t.confirmed}
+    detections = []
+    for detection in result.detections:
+        track = track_of.get(index_of.get(detection.cluster.label, -1))
+        detections.append(
+            detection
+            if track is None
+            else dataclasses.replace(detection, track_id=track.id, track_label=track.label)
+        )
     return dataclasses.replace(result, detections=detections)

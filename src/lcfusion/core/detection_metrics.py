@@ -33,6 +33,10 @@ Definitions (one frame at a time, then summed over every frame of every scene):
   over true positives whose object has a box: mean and the shares ≥ 0.5 and ≥ 0.7.
 * **Label stability**: changes of the reported label between successive true positives of
   the same object, per minute the object counts (frames it counts × the frame period).
+* **Track labels**: the same two figures (``track_label_accuracy``,
+  ``track_label_changes_per_min``) for the label a tracking run shows: each true positive's
+  track label (its track's vote) where it has one, else its own label. Without tracking they
+  equal the per-frame figures (``label_accuracy``, also ``label_accuracy_per_frame``).
 * **Timing**: the detector's ``timing_ms["total"]`` per frame, median and 95th percentile.
 
 Undefined figures (no detection, no true positive) are ``None``, never 0 or 1.
@@ -156,6 +160,8 @@ class MatchedDetection:
         bearing_error_deg: |reported − true bearing|, degrees.
         iou: box IoU with the ground-truth box, or ``None`` when the object shows no pixel.
         truth_box / chosen_box: the two boxes (x0, y0, x1, y1), the first maybe ``None``.
+        track_label: the label of the detection's track (its vote), or ``None`` (not
+            tracked, a tentative track, or no vote yet).
     """
 
     scene: str
@@ -169,11 +175,17 @@ class MatchedDetection:
     iou: float | None
     truth_box: tuple[int, int, int, int] | None
     chosen_box: tuple[int, int, int, int]
+    track_label: str | None = None
 
     @property
     def correct(self) -> bool:
         """Whether the reported label is the object's."""
         return self.label == self.true_label
+
+    @property
+    def shown_label(self) -> str:
+        """What a tracking run shows for the object: its track's label, else the frame's."""
+        return self.track_label if self.track_label is not None else self.label
 
 
 @dataclass(frozen=True)
@@ -243,6 +255,8 @@ class DetectionMetrics:
     confusion: Confusion = field(
         default_factory=lambda: Confusion((), (), np.zeros((0, 0), dtype=np.int64))
     )
+    track_label_accuracy: float | None = None
+    track_label_changes_per_min: float | None = None
 
     def headline(self) -> dict[str, float | int | None]:
         """The summary figures as a flat mapping (the ``--json`` line's per-preset entry)."""
@@ -251,6 +265,8 @@ class DetectionMetrics:
             "recall": self.recall,
             "f1": self.f1,
             "label_accuracy": self.label_accuracy,
+            "label_accuracy_per_frame": self.label_accuracy,
+            "track_label_accuracy": self.track_label_accuracy,
             "distance_error_m_median": self.distance_error_m_median,
             "distance_error_m_p95": self.distance_error_m_p95,
             "bearing_error_deg_median": self.bearing_error_deg_median,
@@ -259,6 +275,7 @@ class DetectionMetrics:
             "box_iou_ge_0_5": self.box_iou_ge_0_5,
             "box_iou_ge_0_7": self.box_iou_ge_0_7,
             "label_changes_per_min": self.label_changes_per_min,
+            "track_label_changes_per_min": self.track_label_changes_per_min,
             "timing_ms_median": self.timing_ms_median,
             "timing_ms_p95": self.timing_ms_p95,
             "frames": self.frames,
@@ -313,6 +330,9 @@ class DetectionScorer:
         self._first_label: dict[tuple[str, str], str] = {}
         self._last_label: dict[tuple[str, str], str] = {}
         self._changes = 0
+        self._first_shown: dict[tuple[str, str], str] = {}
+        self._last_shown: dict[tuple[str, str], str] = {}
+        self._shown_changes = 0
         self._confusion: Counter[tuple[str, str]] = Counter()
         self._class_objects: Counter[str] = Counter()
         self._class_found: Counter[str] = Counter()
@@ -401,6 +421,7 @@ class DetectionScorer:
             iou=iou,
             truth_box=obj.box_xyxy,
             chosen_box=chosen,
+            track_label=det.track_label,
         )
         self._matched.append(match)
         self._confusion[(obj.label, det.label)] += 1
@@ -414,6 +435,12 @@ class DetectionScorer:
             self._changes += 1
         self._first_label.setdefault(key, det.label)
         self._last_label[key] = det.label
+        shown = match.shown_label
+        before = self._last_shown.get(key)
+        if before is not None and before != shown:
+            self._shown_changes += 1
+        self._first_shown.setdefault(key, shown)
+        self._last_shown[key] = shown
         return match
 
     def merge(self, other: DetectionScorer) -> None:
@@ -450,6 +477,13 @@ class DetectionScorer:
             self._first_label.setdefault(key, label)
         self._last_label.update(other._last_label)
         self._changes += other._changes
+        for key, label in other._first_shown.items():
+            previous = self._last_shown.get(key)
+            if previous is not None and previous != label:
+                self._shown_changes += 1
+            self._first_shown.setdefault(key, label)
+        self._last_shown.update(other._last_shown)
+        self._shown_changes += other._shown_changes
         self._confusion.update(other._confusion)
         self._class_objects.update(other._class_objects)
         self._class_found.update(other._class_found)
@@ -490,6 +524,10 @@ class DetectionScorer:
             misses=self._misses,
             per_class=self._per_class(),
             confusion=self._confusion_matrix(),
+            track_label_accuracy=_ratio(
+                sum(m.shown_label == m.true_label for m in self._matched), tp
+            ),
+            track_label_changes_per_min=_ratio(self._shown_changes, visible_min) if tp else None,
         )
 
     def _per_class(self) -> dict[str, ClassMetrics]:

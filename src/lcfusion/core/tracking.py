@@ -73,7 +73,7 @@ class TrackerConfig(BaseModel):
     position_std_m: float = Field(default=0.05, gt=0.0)
     initial_speed_std_mps: float = Field(default=1.0, gt=0.0)
     forgetting: float = Field(default=0.9, gt=0.0, le=1.0)
-    hysteresis: float = Field(default=1.5, ge=1.0)
+    hysteresis: float = Field(default=1.0, ge=1.0)
 
 
 @dataclass(frozen=True)

@@ -611,6 +611,8 @@ class Detection:
             up over the track's life), or empty.
         track_id: the id of the confirmed track the cluster belongs to, when the run tracks
             (``None`` otherwise, or while its track is tentative).
+        track_label: that track's voted label (its detections' vote over its life), or
+            ``None`` (no confirmed track, or no vote yet).
     """
 
     label: str
@@ -624,6 +626,7 @@ class Detection:
     probability: float
     class_scores: tuple[tuple[str, float], ...] = ()
     track_id: int | None = None
+    track_label: str | None = None
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,8 @@ Schema (every number a JSON number, never NaN; laser frame, metres, radians, pix
                  "proposals": [[x0, y0, x1, y1], ...],  # all boxes, lowest first
                  "cluster": int,                     # label of the cluster
                  "scheme": "cumulative" | "simple",
-                 "track_id": int}                    # when tracking: its confirmed track
+                 "track_id": int,                    # when tracking: its confirmed track
+                 "track_label": str | null}          # and that track's voted label
 
 A track's ``position`` and ``velocity`` are in its ``frame`` (metres, m/s): ``odom`` when the
 run knows the robot's pose (the demo, the live node with odometry), else the laser's frame.
@@ -100,7 +101,8 @@ def cluster_record(cluster: Cluster) -> dict[str, object]:
 
 
 def detection_record(detection: Detection) -> dict[str, object]:
-    """A detection in the ``lcfusion detect --json`` schema (``track_id`` when tracked)."""
+    """A detection in the ``lcfusion detect --json`` schema (``track_id`` and ``track_label``
+    when tracked)."""
     document: dict[str, object] = {
         "label": detection.label,
         "score": _number(detection.score),
@@ -114,6 +116,7 @@ def detection_record(detection: Detection) -> dict[str, object]:
     }
     if detection.track_id is not None:
         document["track_id"] = detection.track_id
+        document["track_label"] = detection.track_label
     return document
 
 
