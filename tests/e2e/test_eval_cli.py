@@ -240,3 +240,30 @@ def test_eval_bag_tracks_need_one_scan_topic(
     err = capsys.readouterr().err
     assert "--tracks follows one laser" in err
     assert "--scan-topic" in err
+
+
+@pytest.mark.sim
+@pytest.mark.torch
+@pytest.mark.slow
+@pytest.mark.usefixtures("sim_ready")
+def test_eval_sim_with_walkers_tracks_them_and_names_the_option_in_the_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "eval"
+    argv = ["eval", "sim", "--scenes", "2", "--walkers", "1", "--out", str(out), "--json"]
+    assert main([*argv, "--preset", "lcfusion"]) == 0
+    figures = _last_json(capsys)["presets"]["lcfusion"]
+    assert isinstance(figures, dict)
+    assert 0.0 < figures["mota"] <= 1.0
+    for scene in ("scene_000", "scene_001"):
+        scenario = load_scenario(out / "scenes" / scene / "scenario.yaml", goal_optional=True)
+        [walker] = [o for o in scenario.obstacles if o.path is not None]
+        assert walker.position_at(0.0) != walker.position_at(2.0)
+    assert "--walkers 1" in (out / "report.md").read_text()
+
+
+def test_eval_sim_refuses_a_negative_number_of_walkers(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["eval", "sim", "--scenes", "1", "--walkers", "-1", "--out", str(tmp_path)]) == 2
+    assert "--walkers must be 0 or more" in capsys.readouterr().err

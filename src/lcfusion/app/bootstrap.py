@@ -1043,9 +1043,13 @@ def _eval_scenes(
     else:
         catalogue = scene_generator.load_photo_catalogue(folder)
         described = f"{len(catalogue)} photos in {folder}"
+    if options.walkers < 0:
+        raise ConfigError(f"--walkers must be 0 or more, got {options.walkers}")
     plans: list[tuple[str, str, Scenario, tuple[Pose2D, ...]]] = []
     for index in range(options.n_generated):
-        scene = scene_generator.generate_scene(index, options.seed, catalogue)
+        walkers = (options.walkers, options.walkers)
+        config = scene_generator.SceneConfig(walkers=walkers)
+        scene = scene_generator.generate_scene(index, options.seed, catalogue, config)
         scenario = scene.scenario
         period = 1.0 / scenario.camera.rate_hz
         if scene.mode == "static":

@@ -119,6 +119,7 @@ class EvalSimOptions:
             workers). The figures do not depend on it.
         ray_address: a Ray cluster to run the workers on (``auto``, ``HOST:PORT``,
             ``ray://HOST:PORT``), or ``None`` for a local Ray instance when ``workers`` > 1.
+        walkers: walkers (moving person-sized cylinders) added to every generated scene.
     """
 
     scenes: int | None = None
@@ -133,6 +134,7 @@ class EvalSimOptions:
     mcap: bool = False
     workers: int = 1
     ray_address: str | None = None
+    walkers: int = 0
 
     @property
     def n_generated(self) -> int:
@@ -149,6 +151,8 @@ class EvalSimOptions:
         """
         parts = ["lcfusion", "eval", "sim", "--scenes", str(self.n_generated)]
         parts += ["--seed", str(self.seed)]
+        if self.walkers:
+            parts += ["--walkers", str(self.walkers)]
         for scenario in self.scenarios:
             parts += ["--scenario", scenario]
         for preset in self.presets:

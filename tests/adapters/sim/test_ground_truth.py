@@ -334,3 +334,40 @@ def test_place_rejects_a_pose_inside_an_obstacle_and_stays_put(
     assert sim.contact_geoms == frozenset()
     with pytest.raises(SimulationError, match="non-finite"):
         sim.place(Pose2D(math.nan, 0.0, 0.0))
+
+
+def _walker(speed_mps: float = 0.8) -> Any:
+    return {
+        "name": "walker",
+        "position_m": [2.5, -1.2],
+        "geometry": {"shape": "cylinder", "radius_m": 0.2, "height_m": 1.7},
+        "path": {"waypoints_m": [[2.5, 1.2]], "speed_mps": speed_mps},
+    }
+
+
+def test_a_walker_moves_along_its_path_in_the_scan_and_the_ground_truth(
+    empty_room: Callable[..., Scenario], make_sim: Callable[..., Any], truth_of: TruthOf
+) -> None:
+    sim = make_sim(empty_room(obstacles=[_walker()]))
+    sim.send(Twist())
+    seen = []
+    for _ in range(8):
+        frame = sim.read()
+        assert frame is not None
+        walker = _by_id(truth_of(sim))["obstacle_0"]
+        seen.append((frame.stamp_s, walker))
+        sim.sleep(0.5)
+    for stamp, walker in seen:
+        # Back and forth on a 2.4 m line at 0.8 m/s: at y = -1.2 + 0.8 t until t = 3 s.
+        along = 0.8 * stamp % 4.8
+        y = -1.2 + (along if along <= 2.4 else 4.8 - along)
+        x_laser = 2.5 - 0.1  # the laser is 0.1 m ahead of the base at the origin
+        assert walker.position_laser_m == pytest.approx((x_laser, y), abs=1e-6)
+        assert walker.laser_beams > 0
+        assert walker.label == NO_LABEL
+    # The scan sees it where the truth says: the beam towards its centre hits its surface.
+    frame = sim.read()
+    walker = _by_id(truth_of(sim))["obstacle_0"]
+    x, y = walker.position_laser_m
+    beam = int(np.argmin(np.abs(frame.scan.bearings_rad() - math.atan2(y, x))))
+    assert frame.scan.ranges_m[beam] == pytest.approx(math.hypot(x, y) - 0.2, abs=0.02)

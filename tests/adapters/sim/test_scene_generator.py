@@ -494,3 +494,36 @@ def test_dim_lighting_renders_darker_than_default_and_bright(
         lighting = LIGHTINGS[name].model_dump()
         means[name] = float(make_sim(empty_room(objects=[box], lighting=lighting)).render().mean())
     assert means["dim"] < means["default"] < means["bright"]
+
+
+def _robot_path(scene: EvalScene, step_s: float) -> list[tuple[float, Pose2D]]:
+    """(time, pose) of the robot through a scene's frames, as the generator plans them."""
+    if scene.mode == "drive":
+        path = drive_path(scene.poses[0], scene.drive, step_s)
+        return [(k * step_s, pose) for k, pose in enumerate(path)]
+    dwell = scene.frames_per_pose / scene.scenario.camera.rate_hz
+    return [(j * dwell + t, pose) for j, pose in enumerate(scene.poses) for t in (0.0, dwell)]
+
+
+def test_walkers_join_a_scene_unchanged_and_never_come_near_the_robot_or_a_solid(
+    catalogue: tuple[CataloguePhoto, ...],
+) -> None:
+    config = SceneConfig(walkers=(1, 1))
+    for index in range(8):
+        plain = generate_scene(index, 3, catalogue)
+        walked = generate_scene(index, 3, catalogue, config)
+        n = len(plain.scenario.obstacles)
+        assert walked.scenario.obstacles[:n] == plain.scenario.obstacles
+        assert walked.scenario.objects == plain.scenario.objects
+        assert walked.poses == plain.poses
+        [walker] = walked.scenario.obstacles[n:]
+        assert walker.path is not None
+        radius = walker.geometry.radius_m
+        assert 0.4 <= walker.path.speed_mps <= 1.0
+        for t, pose in _robot_path(walked, config.path_step_s):
+            x, y = walker.position_at(t)
+            gap = math.hypot(x - pose.x_m, y - pose.y_m) - radius - ROBOT_RADIUS_M
+            assert gap >= config.clearance_m - 1e-9, (index, t)
+            for solid in plain.scenario.obstacles + plain.scenario.objects:
+                sx, sy = solid.position_m
+                assert math.hypot(x - sx, y - sy) > radius

@@ -209,3 +209,24 @@ def test_a_ceiling_light_that_does_not_shine_down_is_rejected() -> None:
         parse_scenario(_minimal(lighting={"ceiling_direction": [1.0, 0.0, 0.0]}))
     with pytest.raises(ScenarioError, match=r"must be finite.*got \[nan, 0\.0, -1\.0\]"):
         parse_scenario(_minimal(lighting={"ceiling_direction": [math.nan, 0.0, -1.0]}))
+
+
+def test_a_solid_on_a_path_walks_it_back_and_forth_at_its_speed() -> None:
+    from lcfusion.adapters.sim.scenario import ObstacleSpec
+
+    walker = ObstacleSpec.model_validate(
+        {
+            "position_m": [0.0, 0.0],
+            "geometry": {"shape": "cylinder", "radius_m": 0.2, "height_m": 1.7},
+            "path": {"waypoints_m": [[2.0, 0.0], [2.0, 1.0]], "speed_mps": 1.0},
+        }
+    )
+    assert walker.position_at(0.0) == (0.0, 0.0)
+    assert walker.position_at(1.5) == pytest.approx((1.5, 0.0))
+    assert walker.position_at(2.5) == pytest.approx((2.0, 0.5))
+    assert walker.position_at(3.0) == pytest.approx((2.0, 1.0))  # the end: it turns
+    assert walker.position_at(4.0) == pytest.approx((2.0, 0.0))
+    assert walker.position_at(6.0) == pytest.approx((0.0, 0.0))  # back at its start
+    assert walker.position_at(7.0) == pytest.approx((1.0, 0.0))
+    still = walker.model_copy(update={"path": None})
+    assert still.position_at(5.0) == (0.0, 0.0)

@@ -152,11 +152,24 @@ class CylinderShape(_Strict):
 Shape = Annotated[BoxShape | CylinderShape, Field(discriminator="shape")]
 
 
+class PathSpec(_Strict):
+    """A solid that moves: back and forth along a polyline at a constant speed.
+
+    The polyline runs from the solid's ``position_m`` through ``waypoints_m`` (world frame,
+    metres); the solid walks it at ``speed_mps`` (m/s) from sim time 0, turns at the last
+    waypoint and walks back, and so on (it keeps its yaw).
+    """
+
+    waypoints_m: tuple[tuple[float, float], ...] = Field(min_length=1)
+    speed_mps: Positive
+
+
 class ObstacleSpec(_Strict):
-    """Something the robot must avoid: a carton box, a bin, a pillar.
+    """Something the robot must avoid: a carton box, a bin, a pillar, a walker.
 
     ``position_m`` is the centre of its footprint (world frame), ``yaw_deg`` its rotation
-    about Z; ``texture`` (boxes only) prints a photo on its four side faces.
+    about Z; ``texture`` (boxes only) prints a photo on its four side faces; ``path`` makes it
+    move (:class:`PathSpec`; its position at sim time ``t`` is :meth:`position_at`).
     """
 
     name: str = ""
@@ -165,6 +178,27 @@ class ObstacleSpec(_Strict):
     geometry: Shape
     color: RGB = (0.72, 0.55, 0.35)
     texture: TextureSpec | None = None
+    path: PathSpec | None = None
+
+    def position_at(self, t_s: float) -> tuple[float, float]:
+        """The footprint's centre at sim time ``t_s`` (seconds), world frame, metres."""
+        if self.path is None:
+            return self.position_m
+        points = np.array([self.position_m, *self.path.waypoints_m], dtype=np.float64)
+        steps = np.hypot(*np.diff(points, axis=0).T)
+        length = float(steps.sum())
+        if length <= 0.0:
+            return self.position_m
+        along = (self.path.speed_mps * max(t_s, 0.0)) % (2.0 * length)
+        if along > length:
+            along = 2.0 * length - along
+        for k, step in enumerate(steps):
+            if along <= step or k == len(steps) - 1:
+                f = 0.0 if step <= 0.0 else min(along / step, 1.0)
+                x, y = points[k] + f * (points[k + 1] - points[k])
+                return float(x), float(y)
+            along -= step
+        return self.position_m  # unreachable: the loop returns at the last step
 
     @model_validator(mode="after")
     def _texture_on_a_box(self) -> ObstacleSpec:

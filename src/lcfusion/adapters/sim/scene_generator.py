@@ -32,7 +32,7 @@ from __future__ import annotations
 import itertools
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -50,6 +50,7 @@ from lcfusion.adapters.sim.scenario import (
     LightingSpec,
     ObjectSpec,
     ObstacleSpec,
+    PathSpec,
     RobotSpec,
     Scenario,
     TextureSpec,
@@ -216,6 +217,12 @@ class SceneConfig(BaseModel):
         max_turn_rate_radps: largest turn rate of a drive segment, rad/s (either sign).
         path_step_s: time between the drive-path samples checked for clearance, seconds.
         lightings: the :data:`LIGHTINGS` a scene draws its lighting from, uniformly.
+        walkers: number of walkers per scene: person-sized cylinders (no ImageNet label)
+            that walk back and forth along a straight line in front of the robot's first
+            pose, never within ``clearance_m`` of the robot or of a solid. They are drawn after
+            everything else, so a scene with walkers is the scene without them plus them.
+        walker_speed_mps: a walker's speed, m/s.
+        walker_radius_m: a walker's radius, metres (its height is 1.7 m).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -243,6 +250,9 @@ class SceneConfig(BaseModel):
     max_turn_rate_radps: NonNegative = 0.35
     path_step_s: Positive = 0.05
     lightings: tuple[str, ...] = tuple(LIGHTINGS)
+    walkers: tuple[Annotated[int, Field(ge=0)], Annotated[int, Field(ge=0)]] = (0, 0)
+    walker_speed_mps: tuple[Positive, Positive] = (0.4, 1.0)
+    walker_radius_m: tuple[Positive, Positive] = (0.18, 0.25)
 
     @model_validator(mode="after")
     def _consistent(self) -> SceneConfig:
@@ -256,6 +266,9 @@ class SceneConfig(BaseModel):
             "drive_duration_s": self.drive_duration_s,
             "drive_segments": self.drive_segments,
             "drive_speed_mps": self.drive_speed_mps,
+            "walkers": self.walkers,
+            "walker_speed_mps": self.walker_speed_mps,
+            "walker_radius_m": self.walker_radius_m,
         }
         for name, (low, high) in ranges.items():
             if low > high:
@@ -644,6 +657,108 @@ def _drive(
     return None
 
 
+#: A walker's height, metres (a person's).
+_WALKER_HEIGHT_M = 1.7
+#: How far ahead of the robot's first pose a walker's line starts, metres, and how long the
+#: line is, metres.
+_WALKER_DISTANCE_M = (1.5, 4.0)
+_WALKER_LINE_M = (2.0, 4.0)
+
+
+def _robot_timeline(
+    mode: SceneMode, poses: Sequence[Pose2D], keep_clear: Sequence[Pose2D], config: SceneConfig
+) -> tuple[float, Callable[[float], Pose2D]]:
+    """How long the scene's frames last (seconds) and where the robot is at each time."""
+    if mode == "drive":
+        step = config.path_step_s
+
+        def driving(t_s: float) -> Pose2D:
+            return keep_clear[min(int(t_s / step), len(keep_clear) - 1)]
+
+        return step * len(keep_clear), driving
+    dwell = config.frames_per_pose / CameraSpec().rate_hz
+
+    def posing(t_s: float) -> Pose2D:
+        return poses[min(int(t_s / dwell), len(poses) - 1)]
+
+    return dwell * len(poses), posing
+
+
+def _segment_distance_m(a: FloatArray, b: FloatArray, point: FloatArray) -> float:
+    ab = b - a
+    length2 = float(ab @ ab)
+    t = 0.0 if length2 == 0.0 else float(np.clip((point - a) @ ab / length2, 0.0, 1.0))
+    return float(np.hypot(*(a + t * ab - point)))
+
+
+def _walker(
+    rng: np.random.Generator,
+    config: SceneConfig,
+    room: _Room,
+    solids: Sequence[ObstacleSpec],
+    anchor: Pose2D,
+    timeline: tuple[float, Callable[[float], Pose2D]],
+) -> ObstacleSpec | None:
+    """A walker that stays clear of the room's walls, the solids, the other walkers and the
+    robot at every moment of the scene, or ``None`` when no draw does."""
+    duration, robot_at = timeline
+    robot_radius = RobotSpec().radius_m
+    times = np.arange(0.0, duration + config.path_step_s, config.path_step_s)
+    for _ in range(_MAX_TRIES):
+        radius = round(float(rng.uniform(*config.walker_radius_m)), 3)
+        distance = float(rng.uniform(*_WALKER_DISTANCE_M))
+        bearing = anchor.theta_rad + float(rng.uniform(-0.7, 0.7))
+        start = np.round([anchor.x_m + distance * math.cos(bearing),
+                          anchor.y_m + distance * math.sin(bearing)], 3)  # fmt: skip
+        heading = float(rng.uniform(-math.pi, math.pi))
+        length = float(rng.uniform(*_WALKER_LINE_M))
+        end = np.round(start + length * np.array([math.cos(heading), math.sin(heading)]), 3)
+        speed = round(float(rng.uniform(*config.walker_speed_mps)), 3)
+        walker = ObstacleSpec(
+            name="walker",
+            position_m=(float(start[0]), float(start[1])),
+            geometry=CylinderShape(shape="cylinder", radius_m=radius, height_m=_WALKER_HEIGHT_M),
+            color=(0.35, 0.3, 0.55),
+            path=PathSpec(waypoints_m=((float(end[0]), float(end[1])),), speed_mps=speed),
+        )
+        margin = radius + config.gap_m
+        if not all(
+            room.x_min + margin <= p[0] <= room.x_max - margin
+            and room.y_min + margin <= p[1] <= room.y_max - margin
+            for p in (start, end)
+        ):
+            continue
+        if any(
+            _segment_distance_m(start, end, np.asarray(s.position_m))
+            < radius + _bounding_radius_m(s) + config.gap_m
+            for s in solids
+            if s.path is None
+        ):
+            continue
+        clear = True
+        for t in times:
+            x, y = walker.position_at(float(t))
+            robot = robot_at(float(t))
+            if (
+                math.hypot(x - robot.x_m, y - robot.y_m)
+                < robot_radius + radius + config.clearance_m
+            ):
+                clear = False
+                break
+            for other in solids:
+                if other.path is None:
+                    continue
+                ox, oy = other.position_at(float(t))
+                if math.hypot(x - ox, y - oy) < radius + _bounding_radius_m(other) + config.gap_m:
+                    clear = False
+                    break
+            if not clear:
+                break
+        if clear:
+            return walker
+    return None
+
+
 def _layout(
     rng: np.random.Generator,
     mode: SceneMode,
@@ -688,10 +803,17 @@ def _layout(
         _out_of_view(solid, pose, half_fov) for solid in solids for pose in poses
     ):
         return None
+    walkers: list[ObstacleSpec] = []
+    if config.walkers[1] > 0:
+        timeline = _robot_timeline(mode, poses, keep_clear, config)
+        for _ in range(int(rng.integers(config.walkers[0], config.walkers[1] + 1))):
+            walker = _walker(rng, config, room, [*solids, *walkers], poses[0], timeline)
+            if walker is not None:
+                walkers.append(walker)
     return _Layout(
         poses=poses,
         drive=drive,
-        obstacles=tuple(s for s in solids if not isinstance(s, ObjectSpec)),
+        obstacles=(*(s for s in solids if not isinstance(s, ObjectSpec)), *walkers),
         objects=tuple(s for s in solids if isinstance(s, ObjectSpec)),
     )
 

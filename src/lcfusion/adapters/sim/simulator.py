@@ -34,10 +34,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from lcfusion.adapters.sim.scenario import Scenario
+from lcfusion.adapters.sim.scenario import ObstacleSpec, Scenario
 from lcfusion.adapters.sim.world import (
     CAMERA_NAME,
     LASER_SITE,
+    MOVER_PREFIX,
     ROBOT_BODY,
     ROBOT_COLLIDER,
     build_world,
@@ -175,6 +176,7 @@ class MujocoSimulator:
         self._contact_geoms: set[str] = set()
         self._last_scan_geom_ids: npt.NDArray[np.int32] = np.empty(0, dtype=np.int32)
         self._last_scan_geom_ids.setflags(write=False)
+        self._movers = self._mover_bodies()
         self._contact_geoms.update(self._apply_pose())
 
     @property
@@ -402,9 +404,27 @@ class MujocoSimulator:
                 self._blocked = False
         self._time_s = max(self._time_s, target_s)
 
-    def _apply_pose(self) -> set[str]:
-        """Write the pose into MuJoCo and run collision detection; names of the geoms touched."""
+    def _mover_bodies(self) -> list[tuple[int, ObstacleSpec]]:
+        """(mocap index, solid) of every solid with a path."""
         mj = self._mj
+        groups = (("obstacle", self.scenario.obstacles), ("object", self.scenario.objects))
+        movers = []
+        for group, solids in groups:
+            for index, solid in enumerate(solids):
+                if solid.path is None:
+                    continue
+                name = f"{MOVER_PREFIX}{group}_{index}"
+                body = mj.mj_name2id(self._model, mj.mjtObj.mjOBJ_BODY, name)
+                movers.append((int(self._model.body_mocapid[body]), solid))
+        return movers
+
+    def _apply_pose(self) -> set[str]:
+        """Write the pose (and the moving solids' positions at the current sim time) into
+        MuJoCo and run collision detection; names of the geoms touched."""
+        mj = self._mj
+        for mocap, solid in self._movers:
+            x, y = solid.position_at(self._time_s)
+            self._data.mocap_pos[mocap] = (x, y, 0.0)
         half = self._pose.theta_rad / 2.0
         self._data.qpos[:7] = [
             self._pose.x_m,

@@ -33,6 +33,7 @@ from lcfusion.errors import ScenarioError
 __all__ = [
     "CAMERA_NAME",
     "LASER_SITE",
+    "MOVER_PREFIX",
     "ROBOT_BODY",
     "ROBOT_COLLIDER",
     "MjcfWorld",
@@ -46,6 +47,8 @@ ROBOT_BODY = "robot"
 ROBOT_COLLIDER = "robot_collider"
 CAMERA_NAME = "front_camera"
 LASER_SITE = "laser"
+#: A moving solid's mocap body is named this prefix and the solid's geom name.
+MOVER_PREFIX = "mover_"
 
 #: Side of the square face images a cube texture is built from, pixels.
 _FACE_PX = 512
@@ -124,6 +127,13 @@ def _solid_geom(solid: ObstacleSpec, name: str, material: str | None) -> str:
     else:
         shape = f'type="cylinder" size="{solid.geometry.radius_m:.6g} {height / 2:.6g}"'
     look = f'material="{material}"' if material else f'rgba="{_vec((*solid.color, 1.0))}"'
+    if solid.path is not None:
+        # A moving solid: its geom on a mocap body the simulator moves along the path.
+        return (
+            f'<body name={quoteattr(MOVER_PREFIX + name)} mocap="true" pos="{_vec((x, y, 0.0))}">'
+            f'<geom name={quoteattr(name)} {shape} pos="{_vec((0.0, 0.0, height / 2))}" '
+            f'euler="0 0 {solid.yaw_deg:.6g}" {look} contype="1" conaffinity="1"/></body>'
+        )
     return (
         f'<geom name={quoteattr(name)} {shape} pos="{_vec((x, y, height / 2))}" '
         f'euler="0 0 {solid.yaw_deg:.6g}" {look} contype="1" conaffinity="1"/>'

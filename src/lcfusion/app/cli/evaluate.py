@@ -44,6 +44,14 @@ def register(subparsers: Any) -> None:
     )
     sim.add_argument("--seed", type=int, default=0, help="seed of the scene generator (0)")
     sim.add_argument(
+        "--walkers",
+        type=int,
+        default=0,
+        metavar="N",
+        help="add N walkers (person-sized cylinders walking back and forth) to every "
+        "generated scene, for the tracking figures (0)",
+    )
+    sim.add_argument(
         "--scenario",
         action="append",
         default=[],
@@ -166,6 +174,7 @@ def eval_sim_command(args: argparse.Namespace) -> int:
 
     options = EvalSimOptions(
         scenes=args.scenes,
+        walkers=args.walkers,
         seed=args.seed,
         scenarios=tuple(args.scenario),
         presets=tuple(args.preset or ("thesis", "lcfusion")),
