@@ -6,17 +6,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import random
 import resource
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from tests.bag_scenes import scene_scan
+from tests.kill_points import kill_after, lines_in
 
 from lcfusion.adapters.ros.messages import scan_to_msg
 from lcfusion.adapters.rosbag import BagWriter
@@ -50,13 +48,6 @@ def _cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "lcfusion.app.cli", "detect-bag", *args]
 
 
-def _lines(path: Path) -> int:
-    try:
-        return path.read_bytes().count(b"\n")
-    except FileNotFoundError:
-        return 0
-
-
 def _records(out: Path) -> list[dict[str, object]]:
     text = (out / "detections.jsonl").read_text(encoding="utf-8")
     return [{k: v for k, v in json.loads(x).items() if k != "timing_ms"} for x in text.splitlines()]
@@ -82,18 +73,6 @@ def _resume_to_the_whole_run(bag: Path, out: Path, whole: Path) -> None:
     assert _records(out) == _records(whole)
 
 
-def _kill_after(argv: list[str], records: Path, lines: int) -> None:
-    """Start ``argv`` and SIGKILL it once ``records`` holds ``lines`` lines (or it ends)."""
-    process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120.0
-    while process.poll() is None and time.monotonic() < deadline:
-        if _lines(records) >= lines:
-            os.kill(process.pid, signal.SIGKILL)
-            break
-        time.sleep(0.001)
-    process.wait(timeout=30)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS)
 def test_a_run_killed_anywhere_and_resumed_is_the_whole_run(
@@ -102,8 +81,8 @@ def test_a_run_killed_anywhere_and_resumed_is_the_whole_run(
     out = tmp_path / "out"
     total = len(_records(whole))
     at = random.Random(seed).randrange(1, total)
-    _kill_after(_cli(str(bag), *LOCALISE, "--out", str(out)), out / "detections.jsonl", at)
-    assert 0 < _lines(out / "detections.jsonl") < total, "the kill came too late to test"
+    kill_after(_cli(str(bag), *LOCALISE, "--out", str(out)), out / "detections.jsonl", at)
+    assert 0 < lines_in(out / "detections.jsonl") < total, "the kill came too late to test"
     _resume_to_the_whole_run(bag, out, whole)
     warnings = (whole / "warnings.jsonl").read_text(encoding="utf-8")
     assert warnings.count("\n") == 15
@@ -121,7 +100,7 @@ def test_a_run_in_windows_killed_anywhere_and_resumed_is_the_whole_run(
     first = plan_bag_windows(bag, BagRunOptions(out_dir=out, no_camera=True), 40.0)[0]
     assert first.stop is not None
     records = window_folder(out / "long", first) / "detections.jsonl"
-    _kill_after(argv, records, random.Random(seed).randrange(1, first.stop - 20))
+    kill_after(argv, records, random.Random(seed).randrange(1, first.stop - 20))
     assert not (out / "long" / "detections.jsonl").exists()
     result = subprocess.run(
         [*argv, "--resume"], capture_output=True, text=True, timeout=120, check=False

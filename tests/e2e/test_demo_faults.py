@@ -11,13 +11,12 @@ from __future__ import annotations
 import json
 import os
 import random
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from tests.kill_points import kill_after, lines_in
 from tests.sim_support import require_rendering
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
@@ -46,13 +45,6 @@ def _run(argv: list[str]) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         argv, capture_output=True, text=True, timeout=300, check=False, env=_env(), cwd=REPO
     )
-
-
-def _lines(path: Path) -> int:
-    try:
-        return path.read_bytes().count(b"\n")
-    except FileNotFoundError:
-        return 0
 
 
 def _records(out: Path) -> list[dict[str, object]]:
@@ -88,17 +80,7 @@ def whole(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int]:
 
 
 def _kill_after(argv: list[str], records: Path, lines: int) -> None:
-    """Start ``argv`` and SIGKILL it once ``records`` holds ``lines`` lines (or it ends)."""
-    process = subprocess.Popen(
-        argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(), cwd=REPO
-    )
-    deadline = time.monotonic() + 300.0
-    while process.poll() is None and time.monotonic() < deadline:
-        if _lines(records) >= lines:
-            os.kill(process.pid, signal.SIGKILL)
-            break
-        time.sleep(0.001)
-    process.wait(timeout=30)
+    kill_after(argv, records, lines, env=_env(), cwd=REPO)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -110,7 +92,7 @@ def test_a_demo_killed_anywhere_and_resumed_ends_as_the_whole_run(
     total = len(_records(whole_out))
     at = random.Random(seed).randrange(1, total)
     _kill_after(_argv(out), out / "detections.jsonl", at)
-    assert 0 < _lines(out / "detections.jsonl") < total, "the kill came too late to test"
+    assert 0 < lines_in(out / "detections.jsonl") < total, "the kill came too late to test"
     assert not (out / "report.json").exists()
     result = _run(_argv(out, "--resume"))
     assert result.returncode == whole_code, result.stderr

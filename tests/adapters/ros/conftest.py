@@ -8,14 +8,13 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from ros_helpers import REPO, Process, RosMaster, TopicRecorder, free_port
+from ros_helpers import Process, RosMaster, TopicRecorder, free_port, start_process
 
 from lcfusion.adapters.ros import INSTALL_HINT, import_rospy, ros_available
 
@@ -94,21 +93,7 @@ def spawn(ros_master: RosMaster, tmp_path: Path) -> Iterator[Callable[[str, list
     processes: list[Process] = []
 
     def start(name: str, argv: list[str]) -> Process:
-        log = tmp_path / f"{name}.log"
-        env = dict(ros_master.env)
-        env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
-        env["PYTHONUNBUFFERED"] = "1"
-        with log.open("w") as out:
-            popen = subprocess.Popen(
-                [sys.executable, *argv],
-                env=env,
-                stdin=subprocess.PIPE,
-                stdout=out,
-                stderr=subprocess.STDOUT,
-                text=True,
-                cwd=REPO,
-            )
-        process = Process(name, popen, log)
+        process = start_process(name, argv, ros_master.env, tmp_path)
         processes.append(process)
         return process
 

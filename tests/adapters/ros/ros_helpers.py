@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -89,3 +91,23 @@ class Process:
     def alive(self) -> bool:
         """Whether the process is still running."""
         return self.popen.poll() is None
+
+
+def start_process(name: str, argv: list[str], env: dict[str, str], log_dir: Path) -> Process:
+    """Start ``python ARGV`` from the repository with ``env`` (the repository on its path),
+    its stdin a pipe and its output in ``log_dir/<name>.log``."""
+    log = log_dir / f"{name}.log"
+    env = dict(env)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
+    env["PYTHONUNBUFFERED"] = "1"
+    with log.open("w") as out:
+        popen = subprocess.Popen(
+            [sys.executable, *argv],
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            text=True,
+            cwd=REPO,
+        )
+    return Process(name, popen, log)

@@ -11,7 +11,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -20,11 +19,11 @@ from typing import Any
 import pytest
 from ros_helpers import (
     NODE_SCRIPT,
-    REPO,
     WORLD_SCRIPT,
     Process,
     TopicRecorder,
     free_port,
+    start_process,
     wait_until,
 )
 
@@ -140,8 +139,6 @@ def own_master(ros_master: Any, tmp_path: Path) -> Iterator[Callable[[], subproc
     port = free_port()
     env = dict(ros_master.env)
     env["ROS_MASTER_URI"] = f"http://127.0.0.1:{port}"
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
-    env["PYTHONUNBUFFERED"] = "1"
     masters: list[subprocess.Popen[bytes]] = []
 
     def start() -> subprocess.Popen[bytes]:
@@ -163,18 +160,7 @@ def own_master(ros_master: Any, tmp_path: Path) -> Iterator[Callable[[], subproc
 
 
 def _spawn_with(env: dict[str, str], tmp_path: Path, name: str, argv: list[str]) -> Process:
-    log = tmp_path / f"{name}.log"
-    with log.open("w") as out:
-        popen = subprocess.Popen(
-            [sys.executable, *argv],
-            env=env,
-            stdin=subprocess.PIPE,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-            text=True,
-            cwd=REPO,
-        )
-    return Process(name, popen, log)
+    return start_process(name, argv, env, tmp_path)
 
 
 def _heard(listener: Process) -> int:
