@@ -10,9 +10,9 @@ probabilities) into their track's vote — and hands back the result with each d
 The frame of the tracks is fixed for a run: ``world_frame`` (``odom``) when the source has
 odometry (said by the caller, or else when the first frame carries a pose), so that a
 track's position and velocity are the object's own and not the robot's motion; else the
-laser's frame. In the world frame a laser
-point ``p`` (laser frame) is at ``pose ∘ mount ∘ p``, ``mount`` being the laser's pose on the
-robot base (x forward, y left, metres; yaw, radians).
+laser's frame. In the world frame a laser point ``p`` (laser frame) is at
+``pose ∘ mount ∘ p``, ``mount`` being the laser's pose on the robot base (x forward, y left,
+metres; yaw, radians).
 """
 
 from __future__ import annotations
@@ -95,11 +95,6 @@ class FrameTracker:
     def tracks(self) -> tuple[Track, ...]:
         """The confirmed tracks after the last frame tracked."""
         return self._tracks
-
-    @property
-    def frame(self) -> str | None:
-        """The frame the run tracks in (``None`` before its first frame)."""
-        return None if self._tracker is None else self._frame_name
 
     def update(self, frame: SensorFrame, result: FrameResult) -> TrackedFrame:
         """Track ``result``'s clusters (the detector's result for ``frame``).

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lcfusion.core.tracking import Track
+from lcfusion.core.tracking_metrics import match_one_to_one
 from lcfusion.core.types import FloatArray
 from lcfusion.errors import EvaluationError
 
@@ -64,14 +65,8 @@ class TrackCoverage:
 def _one_to_one(a: FloatArray, b: FloatArray, radius_m: float) -> list[tuple[int, int]]:
     """Pairs (i, j) of rows of ``a`` and ``b`` within ``radius_m``, one-to-one, least total
     distance."""
-    if len(a) == 0 or len(b) == 0:
-        return []
-    from scipy.optimize import linear_sum_assignment
-
     distance = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
-    cost = np.where(distance <= radius_m, distance, radius_m * (min(distance.shape) + 1.0))
-    rows, cols = linear_sum_assignment(cost)
-    return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if distance[r, c] <= radius_m]
+    return match_one_to_one(np.where(distance <= radius_m, distance, np.nan))
 
 
 class TrackCoverageScorer:
