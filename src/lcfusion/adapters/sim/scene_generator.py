@@ -218,9 +218,10 @@ class SceneConfig(BaseModel):
         path_step_s: time between the drive-path samples checked for clearance, seconds.
         lightings: the :data:`LIGHTINGS` a scene draws its lighting from, uniformly.
         walkers: number of walkers per scene: person-sized cylinders (no ImageNet label)
-            that walk back and forth along a straight line in front of the robot's first
-            pose, never within ``clearance_m`` of the robot or of a solid. They are drawn after
-            everything else, so a scene with walkers is the scene without them plus them.
+            that walk back and forth along a straight line starting in front of one of the
+            robot's poses, never within ``clearance_m`` of the robot or of a solid. They are
+            drawn after everything else, so a scene with walkers is the scene without them
+            plus them.
         walker_speed_mps: a walker's speed, m/s.
         walker_radius_m: a walker's radius, metres (its height is 1.7 m).
     """
@@ -663,6 +664,8 @@ _WALKER_HEIGHT_M = 1.7
 #: line is, metres.
 _WALKER_DISTANCE_M = (1.5, 4.0)
 _WALKER_LINE_M = (2.0, 4.0)
+#: Lines drawn for a walker before a scene goes without it.
+_WALKER_TRIES = 400
 
 
 def _robot_timeline(
@@ -696,15 +699,17 @@ def _walker(
     config: SceneConfig,
     room: _Room,
     solids: Sequence[ObstacleSpec],
-    anchor: Pose2D,
+    anchors: Sequence[Pose2D],
     timeline: tuple[float, Callable[[float], Pose2D]],
 ) -> ObstacleSpec | None:
-    """A walker that stays clear of the room's walls, the solids, the other walkers and the
-    robot at every moment of the scene, or ``None`` when no draw does."""
+    """A walker in front of one of ``anchors`` (the robot's poses) that stays clear of the
+    room's walls, the solids, the other walkers and the robot at every moment of the scene,
+    or ``None`` when no draw does."""
     duration, robot_at = timeline
     robot_radius = RobotSpec().radius_m
     times = np.arange(0.0, duration + config.path_step_s, config.path_step_s)
-    for _ in range(_MAX_TRIES):
+    for _ in range(_WALKER_TRIES):
+        anchor = anchors[int(rng.integers(len(anchors)))]
         radius = round(float(rng.uniform(*config.walker_radius_m)), 3)
         distance = float(rng.uniform(*_WALKER_DISTANCE_M))
         bearing = anchor.theta_rad + float(rng.uniform(-0.7, 0.7))
@@ -807,7 +812,7 @@ def _layout(
     if config.walkers[1] > 0:
         timeline = _robot_timeline(mode, poses, keep_clear, config)
         for _ in range(int(rng.integers(config.walkers[0], config.walkers[1] + 1))):
-            walker = _walker(rng, config, room, [*solids, *walkers], poses[0], timeline)
+            walker = _walker(rng, config, room, [*solids, *walkers], keep_clear, timeline)
             if walker is not None:
                 walkers.append(walker)
     return _Layout(
