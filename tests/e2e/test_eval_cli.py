@@ -267,3 +267,22 @@ def test_eval_sim_refuses_a_negative_number_of_walkers(
 ) -> None:
     assert main(["eval", "sim", "--scenes", "1", "--walkers", "-1", "--out", str(tmp_path)]) == 2
     assert "--walkers must be 0 or more" in capsys.readouterr().err
+
+
+@pytest.mark.sim
+@pytest.mark.torch
+@pytest.mark.slow
+@pytest.mark.usefixtures("sim_ready")
+def test_without_motmetrics_the_tracking_figures_are_null_and_a_note_says_why(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from lcfusion.app import bootstrap
+
+    monkeypatch.setattr(bootstrap, "_mot_accumulator", lambda: None)
+    argv = ["eval", "sim", "--scenes", "1", "--preset", "lcfusion", "--out", str(tmp_path)]
+    assert main([*argv, "--json"]) == 0
+    captured = capsys.readouterr()
+    figures = json.loads(captured.out.strip().splitlines()[-1])["presets"]["lcfusion"]
+    assert (figures["mota"], figures["idf1"], figures["id_switches"]) == (None, None, None)
+    assert "note: no tracking figures: they need motmetrics" in captured.err
+    assert figures["recall"] is not None

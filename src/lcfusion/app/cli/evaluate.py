@@ -192,6 +192,12 @@ def eval_sim_command(args: argparse.Namespace) -> int:
         print(file=sys.stderr)
     headline = result.headline()
     _print_table(headline)
+    if not result.tracking:
+        from lcfusion.adapters.mot import MOT_INSTALL_HINT
+
+        print(
+            f"note: no tracking figures: they need motmetrics, {MOT_INSTALL_HINT}", file=sys.stderr
+        )
     print(f"report in {args.out / 'report.md'}")
     if args.json:
         print(json.dumps({"presets": headline}, allow_nan=False))
