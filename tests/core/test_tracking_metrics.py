@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from lcfusion.core.assignment import match_within
 from lcfusion.core.tracking_metrics import (
     TrackingCounts,
     footprint_distances,
-    match_one_to_one,
 )
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
@@ -25,9 +25,9 @@ def test_a_point_inside_a_footprint_is_at_zero_and_outside_at_its_edge_distance(
 
 
 def test_one_to_one_matching_takes_the_least_total_distance() -> None:
-    distances = np.array([[0.1, 0.2], [0.15, np.nan]])
-    assert sorted(match_one_to_one(distances)) == [(0, 1), (1, 0)]
-    assert match_one_to_one(np.full((2, 2), np.nan)) == []
+    distances = np.array([[0.1, 0.2], [0.15, 9.0]])
+    assert sorted(match_within(distances, 0.3)) == [(0, 1), (1, 0)]
+    assert match_within(np.full((2, 2), 9.0), 0.3) == []
 
 
 def test_counts_add_up_and_give_the_figures() -> None:

@@ -29,7 +29,7 @@ from lcfusion.core.ports import Tracker
 from lcfusion.core.tracking import Measurement, Track
 from lcfusion.core.types import Detection, FloatArray, Pose2D
 
-__all__ = ["FrameTracker", "TrackedFrame", "laser_points_in_world"]
+__all__ = ["FrameTracker", "TrackedFrame", "laser_point_in_world", "laser_points_in_world"]
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,9 @@ class TrackedFrame:
     tracks: tuple[Track, ...]
 
 
-def _place(pose: Pose2D, mount: Pose2D, x_m: float, y_m: float) -> tuple[float, float]:
+def laser_point_in_world(
+    pose: Pose2D, mount: Pose2D, x_m: float, y_m: float
+) -> tuple[float, float]:
     """A laser-frame point in the world frame: ``pose ∘ mount ∘ (x, y)``, metres."""
     cm, sm = math.cos(mount.theta_rad), math.sin(mount.theta_rad)
     bx, by = mount.x_m + cm * x_m - sm * y_m, mount.y_m + sm * x_m + cm * y_m
@@ -58,7 +60,9 @@ def laser_points_in_world(points_m: FloatArray, pose: Pose2D, mount: Pose2D) -> 
     """(K, 2) laser-frame points in the world frame (``pose ∘ mount``), metres: where the
     tracks of a world-frame run put them."""
     points = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
-    return np.array([_place(pose, mount, float(x), float(y)) for x, y in points]).reshape(-1, 2)
+    return np.array(
+        [laser_point_in_world(pose, mount, float(x), float(y)) for x, y in points]
+    ).reshape(-1, 2)
 
 
 class FrameTracker:
@@ -124,7 +128,7 @@ class FrameTracker:
         for cluster in result.clusters:
             x, y = float(cluster.centroid_laser_m[0]), float(cluster.centroid_laser_m[1])
             if pose is not None and self._in_world:
-                x, y = _place(pose, self._mount, x, y)
+                x, y = laser_point_in_world(pose, self._mount, x, y)
             measurements.append(Measurement(x, y, scores.get(cluster.label, {})))
         tracks = self._tracker.update(frame.stamp_s, measurements)
         self._tracks = tuple(track for track in tracks if track.confirmed)

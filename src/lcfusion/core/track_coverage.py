@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcfusion.core.assignment import match_within
 from lcfusion.core.tracking import Track
-from lcfusion.core.tracking_metrics import match_one_to_one
 from lcfusion.core.types import FloatArray
 from lcfusion.errors import EvaluationError
 
@@ -66,7 +66,7 @@ def _one_to_one(a: FloatArray, b: FloatArray, radius_m: float) -> list[tuple[int
     """Pairs (i, j) of rows of ``a`` and ``b`` within ``radius_m``, one-to-one, least total
     distance."""
     distance = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
-    return match_one_to_one(np.where(distance <= radius_m, distance, np.nan))
+    return match_within(distance, radius_m)
 
 
 class TrackCoverageScorer:

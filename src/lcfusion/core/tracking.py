@@ -12,7 +12,7 @@ scores; it answers with every live :class:`Track`.
   Tracking and Navigation*, §6.3.2), measurement noise ``position_std_m`` in x and y.
 * **Association.** Predicted positions against measured ones: Euclidean distance, a pair
   farther than ``gate_m`` never matched, the rest assigned one-to-one at least total
-  distance (Hungarian, ``scipy.optimize.linear_sum_assignment``).
+  distance (Hungarian, :func:`lcfusion.core.assignment.match_within`).
 * **Life.** An unmatched measurement starts a tentative track; ``birth_hits`` consecutive
   matches confirm it and give it the next id (ids are never reused); a tentative track dies
   at its first miss, a confirmed one after more than ``death_misses`` consecutive misses
@@ -344,7 +344,7 @@ class MultiObjectTracker:
             return []
         # Imported here: scipy.optimize costs about 40 MB that a run without tracks
         # (anything that imports the record schema) should not pay.
-        from scipy.optimize import linear_sum_assignment
+        from lcfusion.core.assignment import match_within
 
         predicted = np.array([state.filter.position for state in self._tracks])
         measured = np.array([(m.x_m, m.y_m) for m in measurements])
@@ -352,12 +352,7 @@ class MultiObjectTracker:
             predicted[:, None, 0] - measured[None, :, 0],
             predicted[:, None, 1] - measured[None, :, 1],
         )
-        gate = self.config.gate_m
-        # Pairs outside the gate cost more than any assignment of pairs inside it can.
-        outside = gate * (min(distance.shape) + 1.0)
-        cost = np.where(distance <= gate, distance, outside)
-        rows, cols = linear_sum_assignment(cost)
-        return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if distance[r, c] <= gate]
+        return match_within(distance, self.config.gate_m)
 
     def _view(self, state: _State) -> Track:
         return Track(

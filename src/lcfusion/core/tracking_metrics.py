@@ -13,26 +13,25 @@ and IDF1 of any sum.
 The tracks' labels are scored with the detections they label
 (:class:`~lcfusion.core.detection_metrics.DetectionScorer`: ``track_label_accuracy``).
 
-Pure: numpy and scipy; positions in one world frame, metres.
+Pure: numpy; positions in one world frame, metres.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
+from lcfusion.core.ground_truth import footprint_distance_m
 from lcfusion.core.types import FloatArray
 
 __all__ = [
     "TrackingAccumulator",
     "TrackingCounts",
     "footprint_distances",
-    "match_one_to_one",
 ]
 
 
@@ -111,25 +110,6 @@ class TrackingAccumulator(Protocol):
         ...
 
 
-def _point_polygon_m(point: FloatArray, polygon: FloatArray) -> float:
-    """Distance from ``point`` to the convex ``polygon`` (K, 2, either winding), 0 inside,
-    metres."""
-    if len(polygon) == 0:
-        return math.inf
-    a = polygon
-    edges = np.roll(polygon, -1, axis=0) - a
-    to_point = point - a
-    crosses = edges[:, 0] * to_point[:, 1] - edges[:, 1] * to_point[:, 0]
-    if len(polygon) >= 3 and (np.all(crosses >= 0.0) or np.all(crosses <= 0.0)):
-        return 0.0
-    lengths2 = np.einsum("ij,ij->i", edges, edges)
-    t = np.clip(
-        np.einsum("ij,ij->i", to_point, edges) / np.where(lengths2 > 0, lengths2, 1.0), 0, 1
-    )
-    nearest = a + t[:, None] * edges
-    return float(np.min(np.hypot(*(nearest - point).T)))
-
-
 def footprint_distances(
     footprints: Sequence[FloatArray], points: FloatArray, max_m: float
 ) -> FloatArray:
@@ -139,20 +119,8 @@ def footprint_distances(
     out = np.full((len(footprints), len(points)), np.nan)
     for i, polygon in enumerate(footprints):
         poly = np.asarray(polygon, dtype=np.float64).reshape(-1, 2)
-        for j, point in enumerate(points):
-            d = _point_polygon_m(point, poly)
+        for j, (x, y) in enumerate(points):
+            d = footprint_distance_m(poly, float(x), float(y))
             if d <= max_m:
                 out[i, j] = d
     return out
-
-
-def match_one_to_one(distances: FloatArray) -> list[tuple[int, int]]:
-    """(row, column) pairs of finite ``distances``, one-to-one, least total distance."""
-    if distances.size == 0 or not np.isfinite(distances).any():
-        return []
-    from scipy.optimize import linear_sum_assignment
-
-    finite = np.isfinite(distances)
-    big = (np.nanmax(distances) + 1.0) * (min(distances.shape) + 1.0)
-    rows, cols = linear_sum_assignment(np.where(finite, distances, big))
-    return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if finite[r, c]]

@@ -644,6 +644,14 @@ class Pose2D:
             0.0, 0.0, self.theta_rad, [self.x_m, self.y_m, 0.0], child, parent
         )
 
+    @classmethod
+    def from_transform(cls, transform: Transform3D) -> Pose2D:
+        """The planar part of ``transform`` (child → parent): the child's x, y in the parent
+        (metres) and its yaw about z (radians); the inverse of :meth:`as_transform`."""
+        x, y, _ = (float(v) for v in transform.translation_m)
+        rotation = transform.rotation
+        return cls(x, y, math.atan2(float(rotation[1, 0]), float(rotation[0, 0])))
+
 
 @dataclass(frozen=True)
 class Twist:

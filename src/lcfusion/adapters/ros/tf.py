@@ -3,7 +3,6 @@ mount on the robot base."""
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -96,8 +95,4 @@ def lookup_mount(
     except RosError as err:
         import_rospy().logwarn(f"{err}: tracks take the laser to be at the base's origin")
         return None
-    if transform is None:
-        return None
-    x, y, _ = (float(v) for v in transform.translation_m)
-    rotation = transform.rotation
-    return Pose2D(x, y, math.atan2(float(rotation[1, 0]), float(rotation[0, 0])))
+    return None if transform is None else Pose2D.from_transform(transform)

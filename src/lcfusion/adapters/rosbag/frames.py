@@ -24,7 +24,6 @@ synchroniser holds at most ``SyncConfig.max_pending`` messages per stream.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -222,12 +221,9 @@ class BagFrames:
         if self.base_frame is None:
             return None
         try:
-            transform = self._tf.lookup(laser_frame, self.base_frame)
+            return Pose2D.from_transform(self._tf.lookup(laser_frame, self.base_frame))
         except LcfusionError:
             return None
-        x, y, _ = (float(v) for v in transform.translation_m)
-        rotation = transform.rotation
-        return Pose2D(x, y, math.atan2(float(rotation[1, 0]), float(rotation[0, 0])))
 
     def _decode_scan(self, message: BagMessage) -> LaserScan | None:
         try:

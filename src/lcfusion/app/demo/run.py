@@ -41,7 +41,7 @@ from lcfusion.adapters.sim.scenario import DEFAULT_SCENARIO, Scenario
 from lcfusion.app.config import DetectorConfig
 from lcfusion.app.mission import InterestConfig, MissionConfig, MissionResult, run_mission
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig
-from lcfusion.app.tracking import FrameTracker
+from lcfusion.app.tracking import FrameTracker, laser_point_in_world
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
 from lcfusion.core.navigation import ControllerConfig, GoalConfig, TrajectorySample
 from lcfusion.core.ports import Clock, DetectionSink, ResultRecorder, RobotBase, SensorSource
@@ -156,9 +156,7 @@ def world_xy(scenario: Scenario, pose: Pose2D, detection: Detection) -> tuple[fl
         float(detection.cluster.centroid_laser_m[0]),
         float(detection.cluster.centroid_laser_m[1]),
     )
-    forward = scenario.laser.x_m + cx
-    c, s = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
-    return pose.x_m + c * forward - s * cy, pose.y_m + s * forward + c * cy
+    return laser_point_in_world(pose, Pose2D(scenario.laser.x_m, 0.0, 0.0), cx, cy)
 
 
 class FrameRecorder(Protocol):
