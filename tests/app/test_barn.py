@@ -47,11 +47,11 @@ def test_success_is_the_first_frame_within_1_m_before_the_timeout(
     lcfusion = barn_controllers()["lcfusion"]
     episode = run_barn_episode(barn_worlds, 90, lcfusion, record=True)
     assert episode.status == "success"
-    assert episode.time_s == pytest.approx(11.1)
+    assert episode.time_s == pytest.approx(10.8)
     last = episode.trajectory[-1]
     assert math.hypot(last.x_m - BARN_GOAL.x_m, last.y_m - BARN_GOAL.y_m) >= 1.0
     # reaching the goal at the timeout instant is a timeout, as in BARN's run.py
-    at_timeout = run_barn_episode(barn_worlds, 90, lcfusion, timeout_s=11.1)
+    at_timeout = run_barn_episode(barn_worlds, 90, lcfusion, timeout_s=10.8)
     assert (at_timeout.status, at_timeout.metric) == ("timeout", 0.0)
     assert run_barn_episode(barn_worlds, 90, lcfusion, record=False).trajectory == []
 
@@ -79,10 +79,35 @@ def test_bench_script_prints_the_json_contract_last(shared_data: Path, tmp_path:
     )
     summary = json.loads(run.stdout.strip().splitlines()[-1])
     assert summary["worlds"] == 2
-    for name in ("thesis", "lcfusion"):
-        assert set(summary[name]) == {"success", "collisions", "timeouts", "metric"}
+    assert summary["noise"] is False
+    for name in ("thesis", "lcfusion", "lcfusion-reactive"):
+        assert set(summary[name]) == {"success", "collisions", "timeouts", "no_path", "metric"}
         assert 0.0 <= summary[name]["success"] <= 1.0
     assert (tmp_path / "barn_world_090.png").stat().st_size > 10_000
+    assert (tmp_path / "success_by_difficulty.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_bench_script_noise_runs_the_chosen_controllers_on_noisy_sensing(
+    shared_data: Path, tmp_path: Path
+) -> None:
+    command = [sys.executable, str(REPO / "bench" / "barn.py"), "--json", "--noise"]
+    command += ["--worlds", "90", "--workers", "1", "--controllers", "lcfusion", "--plots", ""]
+    run = subprocess.run(
+        [*command, "--out", str(tmp_path)], capture_output=True, text=True, check=True, timeout=120
+    )
+    summary = json.loads(run.stdout.strip().splitlines()[-1])
+    assert summary["noise"] is True
+    assert set(summary) == {"lcfusion", "worlds", "noise"}
+    bad = subprocess.run(
+        [*command, "--controllers", "lcfusion,dwa", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert bad.returncode == 2
+    assert "error: --controllers: unknown dwa" in bad.stderr
 
 
 @pytest.mark.slow
@@ -98,4 +123,4 @@ def test_bench_script_episodes_do_not_depend_on_the_number_of_workers(
         subprocess.run(command, capture_output=True, text=True, check=True, timeout=180)
         tables.append((out / "episodes.csv").read_text(encoding="utf-8"))
     assert tables[0] == tables[1]
-    assert len(tables[0].splitlines()) == 1 + 4 * 2  # header, 4 worlds × 2 controllers
+    assert len(tables[0].splitlines()) == 1 + 4 * 3  # header, 4 worlds × 3 controllers

@@ -209,7 +209,9 @@ def test_trajectory_csv_has_the_documented_columns(tmp_path: Path) -> None:
 def test_thesis_proof_of_concept_reaches_the_goal_with_a_stop(tmp_path: Path) -> None:
     goal = (5.0, 5.2, math.radians(15.0))
     sim = build_sim_2d()
-    result = run_navigate_2d(tmp_path, sim, build_oracle_2d(sim), goal=goal)
+    # the thesis' controller in the thesis' world; lcfusion's planner passes the carton on its
+    # other side, beyond the camera's view at 1.5 m (test_map_navigation covers it)
+    result = run_navigate_2d(tmp_path, sim, build_oracle_2d(sim), goal=goal, controller="thesis")
     assert result.goal_reached
     assert result.collisions == 0
     pose = result.final_pose
@@ -232,7 +234,19 @@ def test_thesis_proof_of_concept_reaches_the_goal_with_a_stop(tmp_path: Path) ->
 
 
 def test_cli_runs_the_proof_of_concept(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["navigate-2d", "--goal", "5", "5.2", "15", "--out", str(tmp_path)])
+    code = main(
+        [
+            "navigate-2d",
+            "--goal",
+            "5",
+            "5.2",
+            "15",
+            "--controller",
+            "thesis",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert code == 0
     out = capsys.readouterr().out
     assert out.startswith("goal_reached")

@@ -82,3 +82,20 @@ def test_settings_pick_compressed_transport_from_the_topic_name() -> None:
 def test_sync_settings_become_the_core_sync_config() -> None:
     sync = RosSettings(slop_s=0.03, image_offset_s=-0.01, max_delay_s=0.2).sync_config()
     assert (sync.slop_s, sync.offset_s, sync.max_delay_s) == (0.03, -0.01, 0.2)
+
+
+def test_ros_navigate_plans_on_a_map_by_default_and_the_file_can_turn_it_off(
+    tmp_path: Path,
+) -> None:
+    goal = Pose2D(3.0, 1.0, 0.0)
+    assert RosNodeConfig().navigation.mission(goal).controller.planner.enabled
+    path = tmp_path / "node.yaml"
+    path.write_text(
+        "navigation:\n  controller: {planner: {enabled: false, lookahead_m: 1.5}}\n",
+        encoding="utf-8",
+    )
+    planner = load_node_config(path).navigation.mission(goal).controller.planner
+    assert (planner.enabled, planner.lookahead_m) == (False, 1.5)
+    path.write_text("navigation:\n  controller: {planner: {lookahead: 1.5}}\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="lookahead"):
+        load_node_config(path)

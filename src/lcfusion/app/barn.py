@@ -7,6 +7,7 @@ goal, with no detector and BARN's end rules, as upstream ``run.py`` judges them:
 * the first contact ends the episode as a ``"collision"``, also one in the last control
   period before the timeout;
 * being within 1 m of the goal before the timeout ends it as a ``"success"``;
+* the controller's map showing that no path to the goal exists ends it as ``"no_path"``;
 * otherwise it ends at the timeout (100 s) as a ``"timeout"``.
 
 A collision outranks the timeout, and the timeout a success at the same instant.
@@ -37,7 +38,7 @@ class BarnEpisode:
 
     Attributes:
         world: world index.
-        status: ``"success"``, ``"collision"`` or ``"timeout"``.
+        status: ``"success"``, ``"collision"``, ``"no_path"`` or ``"timeout"``.
         time_s: simulated time until the end, seconds.
         path_length_m: reference path length, metres.
         metric: the BARN score.
@@ -55,10 +56,13 @@ class BarnEpisode:
 
 
 def _barn_end(frame: SensorFrame) -> str | None:
-    """BARN's end condition on a frame: a contact so far, else the goal within 1 m."""
+    """BARN's end condition on a frame: a contact so far, else the goal within 1 m.
+
+    The distance to the goal is the true one (the frame's ground truth), not the odometry's.
+    """
     if frame.collisions:
         return "collision"
-    pose = frame.pose
+    pose = frame.ground_truth if frame.ground_truth is not None else frame.pose
     if pose is not None and (
         math.hypot(pose.x_m - BARN_GOAL.x_m, pose.y_m - BARN_GOAL.y_m) < BARN_SUCCESS_RADIUS_M
     ):
@@ -72,19 +76,21 @@ def run_barn_episode(
     config: ControllerConfig,
     record: bool = False,
     timeout_s: float = BARN_TIMEOUT_S,
+    noisy: bool = False,
 ) -> BarnEpisode:
     """Drive ``config``'s controller from the BARN start towards the goal in world ``index``.
 
     Args:
         worlds: the BARN data.
         index: the world.
-        config: the controller (its ``control_period_s`` is the step); a goal tolerance of
-            at most 1 m (:func:`~lcfusion.adapters.sim.barn.barn_controllers` gives 1 m), so
-            that the episode, not the controller, decides the success.
+        config: the controller (its ``control_period_s`` is the step); a goal tolerance
+            well inside 1 m (:func:`~lcfusion.adapters.sim.barn.barn_controllers` gives
+            0.25 m), so that the episode, on the true pose, decides the success.
         record: keep the trajectory (one sample per control period).
         timeout_s: the episode's time budget, seconds of simulated time.
+        noisy: noisy laser and drifting odometry (:meth:`BarnWorlds.simulator`).
     """
-    sim = worlds.simulator(index)
+    sim = worlds.simulator(index, noisy)
     mission = MissionConfig(
         goal=(BARN_GOAL.x_m, BARN_GOAL.y_m, BARN_GOAL.theta_rad),
         controller=config,
@@ -94,8 +100,8 @@ def run_barn_episode(
     # A contact in the last period before the timeout reaches only the collision count.
     if result.collisions:
         status = "collision"
-    elif result.end_reason == "success":
-        status = "success"
+    elif result.end_reason in ("success", "no_path"):
+        status = result.end_reason
     else:
         status = "timeout"
     length = worlds.path_length_m(index)

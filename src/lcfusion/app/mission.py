@@ -14,8 +14,9 @@ episodes. Per step:
 3. otherwise the :class:`~lcfusion.core.navigation.NavigationController` computes the command;
 4. send it, log ``(t, x, y, θ, v, ω, mode)``, sleep one control period.
 
-The mission ends when the goal is reached (position and yaw), the source ends, the end
-condition says so, or the timeout passes: steps start while less than ``timeout_s`` has
+The mission ends when the goal is reached (position and yaw), the controller's map shows
+that no path to it exists (``"no_path"``), the source ends, the end condition says so, or the
+timeout passes: steps start while less than ``timeout_s`` has
 passed, so a simulated mission ends at ``timeout_s`` exactly. It is deterministic for a
 deterministic source and clock.
 """
@@ -54,6 +55,8 @@ __all__ = [
 
 #: The mode logged while the mission holds the robot at an object of interest.
 DWELL_MODE = "dwell"
+#: The controller's modes that end the mission, and the end reasons they give.
+_END_MODES = {Mode.GOAL_REACHED: "goal_reached", Mode.NO_PATH: "no_path"}
 #: Slack of the timeout test, seconds: a simulator's clock sums sub-steps, so after
 #: ``timeout_s / period`` steps it may read a hair below ``timeout_s``.
 _TIME_SLACK_S = 1e-9
@@ -144,8 +147,8 @@ class MissionResult:
         stops: every stop at an object of interest.
         collisions: contacts reported by the source (``SensorFrame.collisions``), or 0.
         sim_seconds: mission clock time from start to end, seconds.
-        end_reason: ``"goal_reached"``, ``"timeout"``, ``"source_ended"`` or the reason the
-            end condition returned.
+        end_reason: ``"goal_reached"``, ``"no_path"``, ``"timeout"``, ``"source_ended"`` or
+            the reason the end condition returned.
         trajectory: one sample per step.
         stalls: stalls detected by the controller's progress checker.
     """
@@ -299,10 +302,10 @@ def run_mission(
                 image = capture(frame, chosen, len(result.stops)) if capture else None
                 dwell = _Dwell(chosen, now, pose, image)
         if dwell is not None:
-            command, mode = Twist(), DWELL_MODE
+            command, mode, ended = Twist(), DWELL_MODE, None
         else:
             out = controller.step(now, frame.scan, pose, frame.stamp_s if pose else None)
-            command, mode = out.twist, out.mode.value
+            command, mode, ended = out.twist, out.mode.value, _END_MODES.get(out.mode)
             result.goal_reached = out.mode is Mode.GOAL_REACHED
         base.send(command)
         if pose is not None:
@@ -318,8 +321,8 @@ def run_mission(
             result.trajectory.append(sample)
             if on_step is not None:
                 on_step(sample)
-        if result.goal_reached:
-            result.end_reason = "goal_reached"
+        if ended is not None:
+            result.end_reason = ended
             break
         clock.sleep(config.controller.control_period_s)
     base.send(Twist())

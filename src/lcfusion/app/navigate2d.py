@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
@@ -44,7 +45,7 @@ def run_navigate_2d(
     sim: Kinematic2DSim,
     detector: FrameDetector,
     goal: tuple[float, float, float] = (5.0, 5.2, math.radians(15.0)),
-    controller: Literal["lcfusion", "thesis"] = "lcfusion",
+    controller: Literal["lcfusion", "lcfusion-reactive", "thesis"] = "lcfusion",
     interest: InterestConfig | None = None,
     timeout_s: float = 300.0,
 ) -> MissionResult:
@@ -56,7 +57,8 @@ def run_navigate_2d(
             radius are the mission's.
         detector: what finds the objects of interest (the simulator's oracle).
         goal: ``(x_m, y_m, theta_rad)`` in the world frame.
-        controller: ``"lcfusion"`` (default) or ``"thesis"``.
+        controller: ``"lcfusion"`` (default: the map planner's subgoals for the field),
+            ``"lcfusion-reactive"`` (the field alone) or ``"thesis"``.
         interest: the stop rule; by default every label, score ≥ 0.5, within 1.5 m, 10 s.
         timeout_s: mission time limit, seconds of simulated time.
 
@@ -65,7 +67,12 @@ def run_navigate_2d(
     """
     world = world2d_map(sim.world)
     start = sim.pose
-    base = ControllerConfig() if controller == "lcfusion" else ControllerConfig.thesis()
+    presets: dict[str, Callable[[], ControllerConfig]] = {
+        "lcfusion": ControllerConfig,
+        "lcfusion-reactive": ControllerConfig.reactive,
+        "thesis": ControllerConfig.thesis,
+    }
+    base = presets[controller]()
     config = MissionConfig(
         goal=goal,
         controller=base.model_copy(

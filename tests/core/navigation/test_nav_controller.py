@@ -124,8 +124,33 @@ def test_in_position_it_rotates_to_the_goal_yaw_then_stops_and_latches() -> None
     assert released.mode is not Mode.GOAL_REACHED
 
 
-def test_a_robot_that_does_not_move_is_found_stalled_and_escapes() -> None:
+def test_a_stall_on_the_planned_path_blocks_it_and_the_planner_goes_around() -> None:
+    # The robot is held in place (a gap narrower than the map says, a wheel stuck): after the
+    # progress checker's 10 s the path ahead becomes a virtual obstacle and a new path, which
+    # avoids it, is planned; the controller never escapes by boundary following.
     controller = NavigationController(ControllerConfig())
+    goal = Pose2D(6.0, 0.0, 0.0)
+    controller.set_goal(goal)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    modes = [controller.step(0.1 * k, empty_scan(0.1 * k), pose).mode for k in range(105)]
+    planner = controller.planner
+    assert planner is not None
+    assert planner.path_xy is not None
+    assert planner.grid is not None
+    assert controller.stalls == 1
+    assert planner.blocks == 1
+    assert Mode.ESCAPE not in modes
+    grid = planner.grid
+    blocked = np.argwhere(grid.virtual)
+    assert blocked.size
+    assert np.abs(planner.path_xy[:, 1]).max() > 0.2  # off the straight line now
+    clearance = grid.clearance_m()
+    cells = [grid.cell_of(x, y) for x, y in planner.path_xy[1:-1]]
+    assert min(clearance[c] for c in cells) >= planner.lethal_m
+
+
+def test_a_robot_that_does_not_move_is_found_stalled_and_escapes() -> None:
+    controller = NavigationController(ControllerConfig.reactive())
     controller.set_goal(FAR_GOAL)
     pose = Pose2D(0.0, 0.0, 0.0)
     wall = ring_scan(0.6)

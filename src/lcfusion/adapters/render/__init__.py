@@ -47,6 +47,7 @@ from lcfusion.adapters.render.plots import (
     plot_map,
     plot_mission,
     plot_pose,
+    plot_success_by_difficulty,
     plot_velocity,
 )
 from lcfusion.adapters.render.style import PALETTE, cluster_colour, range_colours
@@ -76,6 +77,7 @@ __all__ = [
     "plot_map",
     "plot_mission",
     "plot_pose",
+    "plot_success_by_difficulty",
     "plot_velocity",
     "project_scan",
     "range_colours",

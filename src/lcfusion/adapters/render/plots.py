@@ -29,6 +29,7 @@ __all__ = [
     "plot_map",
     "plot_mission",
     "plot_pose",
+    "plot_success_by_difficulty",
     "plot_velocity",
 ]
 
@@ -311,3 +312,43 @@ def plot_mission(
         plot_pose(out_dir / pose_png, samples, intervals, goal),
         plot_velocity(out_dir / velocity_png, samples, intervals),
     ]
+
+
+def plot_success_by_difficulty(
+    path: Path,
+    difficulty: Sequence[float],
+    successes: Mapping[str, Sequence[bool]],
+    x_label: str,
+    bins: int = 10,
+    title: str = "Success against difficulty",
+) -> Path:
+    """Success rate per difficulty bin, one line per controller, and each world's outcome.
+
+    Args:
+        path: the PNG to write.
+        difficulty: one value per world (larger = harder).
+        successes: controller name → one outcome per world, in the order of ``difficulty``.
+        x_label: what the difficulty is, with its unit.
+        bins: the worlds are split into this many bins of equal count by difficulty.
+        title: the figure's title.
+    """
+    values = np.asarray(difficulty, dtype=np.float64)
+    order = np.argsort(values, kind="stable")
+    groups = [g for g in np.array_split(order, max(1, min(bins, values.size))) if g.size]
+    figure = _new_figure(7.0, 4.0)
+    ax = figure.add_subplot(1, 1, 1)
+    for k, (name, outcome) in enumerate(successes.items()):
+        ok = np.asarray(outcome, dtype=bool)
+        colour = _PATH_COLOURS[k % len(_PATH_COLOURS)]
+        centres = [float(values[g].mean()) for g in groups]
+        rates = [float(ok[g].mean()) for g in groups]
+        ax.plot(centres, rates, "o-", color=colour, label=name)
+        # each world's outcome as a tick at 1 (success) or 0 (failure), jittered per line
+        ax.plot(values, ok.astype(float) + 0.02 * (k - 1), "|", color=colour, alpha=0.4)
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(f"success rate (bins of {groups[0].size} worlds)" if groups else "success")
+    ax.set_ylim(-0.08, 1.08)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower left", fontsize="small")
+    return _save(figure, path)

@@ -9,7 +9,10 @@ in small sub-steps, each checked for contact between the robot's disc and the ob
 
 Frames: world X/Y in metres, θ CCW from X; the laser sits ``offset_x_m`` ahead of the robot's
 centre, aligned with it. Time is simulation time and only :meth:`Kinematic2DSim.sleep`
-advances it. Odometry is the true pose (no drift); frames carry the contact count.
+advances it. Frames carry the contact count and the true pose as ground truth; their
+odometry pose is the true pose unless an :class:`OdometryDrift` is given. The laser may add
+Gaussian range noise and drop beams (:class:`LaserSpec`); noise, dropped beams and the drift's
+directions are drawn from the simulator's seed.
 
 One concern, the 2D kinematic simulator (its world, laser and motion), so the module is
 longer than most.
@@ -44,6 +47,7 @@ __all__ = [
     "Kinematic2DSim",
     "LabelledObject",
     "LaserSpec",
+    "OdometryDrift",
     "World2D",
 ]
 
@@ -278,6 +282,8 @@ class LaserSpec(BaseModel):
         range_min_m: closest valid return, metres.
         range_max_m: farthest return; beyond it a beam reports ``inf``, metres.
         noise_std_m: standard deviation of additive Gaussian range noise, metres.
+        dropout_fraction: the share of beams, drawn afresh in every scan, that return
+            nothing usable (reported as NaN, as drivers report an invalid echo).
         offset_x_m: the laser's position ahead of the robot's centre, metres.
     """
 
@@ -288,6 +294,7 @@ class LaserSpec(BaseModel):
     range_min_m: float = Field(default=0.05, ge=0.0)
     range_max_m: float = Field(default=8.0, gt=0.0)
     noise_std_m: float = Field(default=0.0, ge=0.0)
+    dropout_fraction: float = Field(default=0.0, ge=0.0, lt=1.0)
     offset_x_m: float = 0.0
 
     def bearings_rad(self) -> FloatArray:
@@ -295,6 +302,24 @@ class LaserSpec(BaseModel):
         n = round(self.fov_deg / self.resolution_deg) + 1
         half = math.radians(self.fov_deg) / 2.0
         return np.asarray(-half + math.radians(self.resolution_deg) * np.arange(n), np.float64)
+
+
+class OdometryDrift(BaseModel):
+    """Systematic odometry error, as from a wrong wheel radius and a wrong track width.
+
+    The odometry integrates each step's true motion with its distance scaled by
+    1 ± ``distance_fraction`` and ``heading_rad_per_m`` of extra turn per metre travelled;
+    the two signs are drawn once from the simulator's seed.
+
+    Attributes:
+        distance_fraction: relative error of the distance travelled (0.01: 1 %).
+        heading_rad_per_m: heading error per metre travelled, radians.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    distance_fraction: float = Field(default=0.0, ge=0.0, lt=1.0)
+    heading_rad_per_m: float = Field(default=0.0, ge=0.0)
 
 
 class Kinematic2DSim:
@@ -309,7 +334,8 @@ class Kinematic2DSim:
             firmware); acceleration is the controller's business.
         substep_s: integration and contact-check step, seconds.
         duration_s: :meth:`read` returns ``None`` once this much time has passed.
-        seed: seed of the range noise.
+        seed: seed of the range noise, the dropped beams and the drift's directions.
+        drift: the odometry's error; ``None``: odometry is the true pose.
     """
 
     def __init__(
@@ -322,6 +348,7 @@ class Kinematic2DSim:
         substep_s: float = 0.02,
         duration_s: float | None = None,
         seed: int = 0,
+        drift: OdometryDrift | None = None,
     ) -> None:
         if substep_s <= 0.0:
             raise SimulationError(f"substep_s must be positive, got {substep_s}")
@@ -335,6 +362,12 @@ class Kinematic2DSim:
         self._bearings = self.laser.bearings_rad()
         start = start if start is not None else Pose2D(0.0, 0.0, 0.0)
         self._pose = start
+        self._odometry = start
+        self._drift_scale, self._drift_turn = 1.0, 0.0
+        if drift is not None:
+            signs = self._rng.choice((-1.0, 1.0), size=2)
+            self._drift_scale = 1.0 + float(signs[0]) * drift.distance_fraction
+            self._drift_turn = float(signs[1]) * drift.heading_rad_per_m
         self._command = Twist()
         self._time_s = 0.0
         self._collisions = 0
@@ -350,6 +383,11 @@ class Kinematic2DSim:
     def pose(self) -> Pose2D:
         """The true pose, world frame."""
         return self._pose
+
+    @property
+    def odometry(self) -> Pose2D:
+        """The odometry pose (the true pose unless the simulator drifts), world frame."""
+        return self._odometry
 
     @property
     def collisions(self) -> int:
@@ -394,8 +432,17 @@ class Kinematic2DSim:
                 if clearance > self.robot_radius_m + CONTACT_RELEASE_M:
                     self._in_contact = False
                 self._pose = nxt
+                self._odometry = self._odometry_step(dt)
             self._time_s += dt
             remaining -= dt
+
+    def _odometry_step(self, dt: float) -> Pose2D:
+        """The odometry after a step of ``dt`` under the held command, with the drift."""
+        if self._drift_scale == 1.0 and self._drift_turn == 0.0:
+            return self._pose
+        v, w = self._command.linear_mps, self._command.angular_radps
+        drifted = Twist(v * self._drift_scale, w + self._drift_turn * abs(v))
+        return integrate_pose(self._odometry, drifted, dt)
 
     def scan(self) -> LaserScan:
         """A scan from the current pose at the current time."""
@@ -415,6 +462,9 @@ class Kinematic2DSim:
         )
         if self.laser.noise_std_m > 0.0:
             ranges = ranges + self._rng.normal(0.0, self.laser.noise_std_m, ranges.shape)
+        if self.laser.dropout_fraction > 0.0:
+            dropped = self._rng.random(ranges.shape) < self.laser.dropout_fraction
+            ranges = np.where(dropped, np.nan, ranges)
         return LaserScan(
             stamp_s=self._time_s,
             frame_id="laser",
@@ -432,7 +482,7 @@ class Kinematic2DSim:
         return SensorFrame(
             stamp_s=self._time_s,
             scan=self.scan(),
-            pose=self._pose,
+            pose=self._odometry,
             twist=self._command,
             ground_truth=self._pose,
             collisions=self._collisions,

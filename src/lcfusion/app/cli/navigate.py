@@ -31,7 +31,13 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--world", type=Path, help="world YAML (room, boxes, objects, start)")
     parser.add_argument("--out", type=Path, default=Path("out/navigate"), help="output folder")
-    parser.add_argument("--controller", choices=("lcfusion", "thesis"), default="lcfusion")
+    parser.add_argument(
+        "--controller",
+        choices=("lcfusion", "lcfusion-reactive", "thesis"),
+        default="lcfusion",
+        help="lcfusion: the map planner's subgoals for the potential field (default); "
+        "lcfusion-reactive: the field alone; thesis: the thesis' 3-sector field",
+    )
     parser.add_argument("--dwell", type=float, default=10.0, help="stop duration, s (10)")
     parser.add_argument("--labels", nargs="*", default=(), help="labels of interest (all)")
     parser.add_argument("--timeout", type=float, default=300.0, help="mission limit, s (300)")

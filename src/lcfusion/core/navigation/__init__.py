@@ -1,4 +1,4 @@
-"""Navigation: differential-drive kinematics, potential fields and the controller.
+"""Navigation: kinematics, potential fields, the map and its planner, and the controller.
 
 Pure maths over the core types (:class:`~lcfusion.core.types.Pose2D`,
 :class:`~lcfusion.core.types.Twist`, :class:`~lcfusion.core.types.LaserScan`); no I/O.
@@ -32,6 +32,14 @@ from lcfusion.core.navigation.kinematics import (
     wheel_speeds,
     wrap_angle,
 )
+from lcfusion.core.navigation.map_planner import (
+    Guidance,
+    GuidanceStatus,
+    MapPlanner,
+    PlannerConfig,
+)
+from lcfusion.core.navigation.occupancy_grid import MapConfig, OccupancyGrid
+from lcfusion.core.navigation.planner import cell_costs, plan_path
 from lcfusion.core.navigation.potential import (
     ObstacleModel,
     PotentialConfig,
@@ -51,10 +59,16 @@ __all__ = [
     "EscapeConfig",
     "GoalConfig",
     "GuardConfig",
+    "Guidance",
+    "GuidanceStatus",
+    "MapConfig",
+    "MapPlanner",
     "Mode",
     "NavigationController",
     "ObstacleModel",
+    "OccupancyGrid",
     "PControlConfig",
+    "PlannerConfig",
     "PotentialConfig",
     "ProgressConfig",
     "SwitchConfig",
@@ -64,11 +78,13 @@ __all__ = [
     "attractive_force",
     "attractive_potential",
     "body_twist",
+    "cell_costs",
     "clip_to_velocity_limits",
     "force_to_twist",
     "integrate_pose",
     "limit_twist",
     "obstacle_points",
+    "plan_path",
     "repulsive_force",
     "repulsive_potential",
     "trajectory_arrays",

@@ -11,7 +11,11 @@ odometry pose into a velocity command. The modes, in the order they are decided:
    boundary until the robot is closer to the goal than where the stall began.
 4. ``potential`` / ``p_control`` — the potential field while an obstacle is within
    D_threshold; the higher-gain P-controller on distance and heading once nothing is within
-   D_threshold + hysteresis (the gap between the two thresholds stops chattering).
+   D_threshold + hysteresis (the gap between the two thresholds stops chattering). With the
+   map planner on (lcfusion's default), both steer to the subgoal on the global path
+   (:mod:`~lcfusion.core.navigation.map_planner`) instead of straight at the goal; while it
+   has no path the robot stops (``wait_for_path``), and once none exists for its timeout the
+   mode is ``no_path`` (the mission ends: the goal cannot be reached).
 5. ``guard`` — the command's arc, swept by the robot's disc, is checked against the scan:
    v is capped so the robot can brake before the first contact, and when the free distance
    is below the safety distance the robot stops and turns in place (a disc turning in place
@@ -41,6 +45,12 @@ from lcfusion.core.navigation.kinematics import (
     clip_to_velocity_limits,
     limit_twist,
     wrap_angle,
+)
+from lcfusion.core.navigation.map_planner import (
+    Guidance,
+    GuidanceStatus,
+    MapPlanner,
+    PlannerConfig,
 )
 from lcfusion.core.navigation.potential import (
     ObstacleModel,
@@ -81,6 +91,9 @@ class Mode(str, Enum):
     POTENTIAL = "potential"
     P_CONTROL = "p_control"
     ESCAPE = "escape"
+    NARROW = "narrow"
+    WAIT_FOR_PATH = "wait_for_path"
+    NO_PATH = "no_path"
     GUARD = "guard"
     ROTATE_TO_GOAL = "rotate_to_goal"
     GOAL_REACHED = "goal_reached"
@@ -246,6 +259,9 @@ class ControllerConfig(BaseModel):
 
     :meth:`thesis` returns the reference thesis' controller exactly as described: three
     sectors, raw ranges, the bare D_threshold switch, and none of the safety layers.
+    :meth:`reactive` is lcfusion's controller without the map planner and with the escape
+    (boundary following) after a stall: its default before the planner came, kept for
+    comparison.
     """
 
     model_config = _FROZEN
@@ -266,11 +282,22 @@ class ControllerConfig(BaseModel):
     p_control: PControlConfig = PControlConfig()
     goal: GoalConfig = GoalConfig()
     progress: ProgressConfig = ProgressConfig()
-    escape: EscapeConfig = EscapeConfig()
+    # the map planner's recovery (a stall blocks the path ahead) replaces the escape
+    escape: EscapeConfig = EscapeConfig(enabled=False)
     guard: GuardConfig = GuardConfig()
     watchdog: WatchdogConfig = WatchdogConfig()
+    planner: PlannerConfig = PlannerConfig()
     limits: DiffDriveLimits = DiffDriveLimits()
     control_period_s: float = Field(default=0.1, gt=0.0)
+
+    @classmethod
+    def reactive(cls, limits: DiffDriveLimits | None = None) -> ControllerConfig:
+        """lcfusion's controller without the map planner: the field steers at the goal."""
+        return cls(
+            planner=PlannerConfig(enabled=False),
+            escape=EscapeConfig(),
+            limits=limits if limits is not None else DiffDriveLimits(),
+        )
 
     @classmethod
     def thesis(
@@ -295,6 +322,7 @@ class ControllerConfig(BaseModel):
             escape=EscapeConfig(enabled=False),
             guard=GuardConfig(enabled=False),
             watchdog=WatchdogConfig(enabled=False),
+            planner=PlannerConfig(enabled=False),
             limits=limits if limits is not None else DiffDriveLimits(),
         )
 
@@ -375,6 +403,7 @@ class _State:
     use_p: bool = False
     escaping: bool = False
     heading_world: float | None = None
+    planner: MapPlanner | None = None
 
 
 class NavigationController:
@@ -398,6 +427,12 @@ class NavigationController:
     def mode(self) -> Mode:
         """The mode of the last step."""
         return self._state.mode
+
+    @property
+    def planner(self) -> MapPlanner | None:
+        """The map planner of the current goal (its grid and path), once the first step with
+        a pose has built it; ``None`` when planning is off."""
+        return self._state.planner
 
     @property
     def stalls(self) -> int:
@@ -463,17 +498,27 @@ class NavigationController:
             return self._stop(Mode.GOAL_REACHED, min_range, distance)
         st.goal_latched = False
 
+        narrow = False
+        if cfg.planner.enabled:
+            guidance = self._guidance(now_s, scan, pose, goal)
+            if guidance.status is not GuidanceStatus.FOLLOW:
+                waiting = guidance.status is GuidanceStatus.WAITING
+                return self._stop(
+                    Mode.WAIT_FOR_PATH if waiting else Mode.NO_PATH, min_range, distance
+                )
+            goal_robot = _towards(pose, guidance.subgoal_xy, guidance.remaining_m, goal_robot)
+            narrow = guidance.narrow
+
         if self._stalled(now_s, pose, distance):
             st.stalls += 1
-            self._start_escape(now_s, points, goal_robot, distance)
-        force: FloatArray | None = None
-        if st.escaping and not self._leave_escape(now_s, points, goal_robot, distance):
-            command, mode = self._follow_boundary(points, ranges), Mode.ESCAPE
-        elif self._use_p_control(min_range):
-            command, mode = self._p_control(goal_robot, distance), Mode.P_CONTROL
-        else:
-            force = self._force(scan, goal_robot, points, pose)
-            command, mode = force_to_twist(force, cfg.potential), Mode.POTENTIAL
+            if st.planner is not None:
+                st.planner.block_ahead()
+            if cfg.escape.enabled:
+                self._start_escape(now_s, points, goal_robot, distance)
+        command, mode, force = self._command(
+            now_s, scan, pose, points, goal_robot, distance, min_range, narrow
+        )
+        ramp = True
         if cfg.guard.enabled:
             # the guard checks what will really be sent: the ramped command, whose curvature
             # differs from the wanted one's; its corrections brake harder than the ramp allows
@@ -481,9 +526,44 @@ class NavigationController:
             safe, guarded = self._guard(points, ramped)
             if guarded:
                 mode = mode if mode is Mode.ESCAPE else Mode.GUARD
-                return self._emit(safe, mode, dt, min_range, distance, force, ramp=False)
-            command = ramped
-        return self._emit(command, mode, dt, min_range, distance, force)
+                command, ramp = safe, False
+            else:
+                command = ramped
+        return self._emit(command, mode, dt, min_range, distance, force, ramp=ramp)
+
+    def _command(
+        self,
+        now_s: float,
+        scan: LaserScan,
+        pose: Pose2D,
+        points: FloatArray,
+        goal_robot: FloatArray,
+        distance: float,
+        min_range: float,
+        narrow: bool,
+    ) -> tuple[Twist, Mode, FloatArray | None]:
+        """The wanted command before the guard: escape, narrow passage, P-controller or field
+        (with the field's force, for the log)."""
+        if self._state.escaping and not self._leave_escape(now_s, points, goal_robot, distance):
+            ranges = np.hypot(points[:, 0], points[:, 1])
+            return self._follow_boundary(points, ranges), Mode.ESCAPE, None
+        if narrow:
+            return self._follow_narrow(goal_robot, points, scan), Mode.NARROW, None
+        if self._use_p_control(min_range):
+            return self._p_control(goal_robot, distance), Mode.P_CONTROL, None
+        force = self._force(scan, goal_robot, points, pose)
+        return force_to_twist(force, self.config.potential), Mode.POTENTIAL, force
+
+    def _guidance(self, now_s: float, scan: LaserScan, pose: Pose2D, goal: Pose2D) -> Guidance:
+        st = self._state
+        if st.planner is None:
+            st.planner = MapPlanner(
+                self.config.planner,
+                self.config.potential.robot_radius_m,
+                self.config.potential.laser_offset_x_m,
+            )
+            st.planner.reset((goal.x_m, goal.y_m), pose)
+        return st.planner.step(now_s, scan, pose)
 
     def _stale(self, now_s: float, scan: LaserScan, pose_stamp_s: float | None) -> bool:
         wd = self.config.watchdog
@@ -587,6 +667,31 @@ class NavigationController:
             v *= max(0.0, math.cos(alpha))
         return Twist(v, _clip(p.k_heading * alpha, p.max_angular_radps))
 
+    def _follow_narrow(
+        self, subgoal_robot: FloatArray, points: FloatArray, scan: LaserScan
+    ) -> Twist:
+        """Through a narrow passage: along the free heading of the scan nearest the subgoal's
+        bearing (the map places the gap, the scan centres the robot in it to the centimetre
+        where odometry drift or range noise have shifted the map), turning in place first."""
+        planner = self.config.planner
+        p = self.config.p_control
+        bearing = math.atan2(float(subgoal_robot[1]), float(subgoal_robot[0]))
+        alpha = select_heading(
+            points,
+            bearing,
+            self.config.potential.robot_radius_m,
+            min(planner.narrow_ahead_m, float(np.hypot(*subgoal_robot))),
+            (scan.angle_min_rad, scan.angle_max_rad),
+            math.radians(2.0),
+            None,
+            0.0,
+            math.pi,
+        )
+        w = _clip(p.k_heading * alpha, p.max_angular_radps)
+        if abs(alpha) > planner.narrow_turn_rad:
+            return Twist(0.0, w)
+        return Twist(planner.narrow_speed_mps * math.cos(alpha), w)
+
     def _reset_progress(self, now_s: float, pose: Pose2D, distance: float) -> None:
         st = self._state
         st.anchor_pose, st.anchor_s = pose, now_s
@@ -595,7 +700,8 @@ class NavigationController:
     def _stalled(self, now_s: float, pose: Pose2D, distance: float) -> bool:
         cfg = self.config.progress
         st = self._state
-        if not (cfg.enabled and self.config.escape.enabled) or st.escaping:
+        recovers = self.config.escape.enabled or self.config.planner.enabled
+        if not (cfg.enabled and recovers) or st.escaping:
             return False
         if st.anchor_pose is None:
             self._reset_progress(now_s, pose, distance)
@@ -728,6 +834,24 @@ class NavigationController:
 
 def _clip(value: float, bound: float) -> float:
     return max(-bound, min(bound, value))
+
+
+def _towards(
+    pose: Pose2D, target_xy: tuple[float, float], length_m: float, fallback: FloatArray
+) -> FloatArray:
+    """Robot-frame vector pointing at ``target_xy`` (world frame) with length ``length_m``.
+
+    The field pulls along the path with the strength the goal itself would have at the
+    path's remaining length. ``fallback`` (the goal's robot-frame vector) is returned when the
+    target is the robot's own position.
+    """
+    dx, dy = target_xy[0] - pose.x_m, target_xy[1] - pose.y_m
+    norm = math.hypot(dx, dy)
+    if norm < 1e-6:
+        return fallback
+    cos_t, sin_t = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
+    scale = length_m / norm
+    return np.array([(cos_t * dx + sin_t * dy) * scale, (-sin_t * dx + cos_t * dy) * scale])
 
 
 def _rotate(points: FloatArray, angle_rad: float) -> FloatArray:
