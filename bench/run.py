@@ -7,10 +7,12 @@ noisy machine. Inputs: a 361-beam SICK LMS200 scan (180°, 0.5°) of five cylind
 640×480 and 1920×1080 images, and every real scan of ``../shared/data`` (CARMEN logs and ROS
 bags, localisation only: they have no images).
 
-* **baseline** — the thesis (``thesis_baseline.py``): scikit-learn DBSCAN on (Y_cam, r), a
-  per-cluster summary with ``cv2.projectPoints``, the closest cluster, three crops stretched
-  to 256×256, torchvision ResNet18 (random weights) in torch eager, one crop per forward pass,
-  cumulative voting.
+* **baseline** — the thesis' steps written plainly (``thesis_baseline.py``): scikit-learn
+  DBSCAN on (Y_cam, r), the closest cluster by its nearest range, ``cv2.projectPoints`` on that
+  cluster only, three crops stretched to 256×256, torchvision ResNet18 (random weights) in
+  torch eager, one crop per forward pass, cumulative voting. A heavier variant that summarises
+  and projects every cluster (what lcfusion's ``localise`` returns) is timed on its own,
+  labelled row and checks every cluster's summary; it is not the baseline of any ratio.
 * **lcfusion** — the library's defaults: ``build_pipeline(camera, extrinsic)`` (the
   compiled localiser when numba is installed, else the numpy one: exact DBSCAN and cluster
   summaries either way; EfficientNet-Lite0 through OpenVINO f32, else ONNX Runtime, one
@@ -46,10 +48,12 @@ import cv2
 import numpy as np
 from thesis_baseline import (
     STAGES,
+    ThesisLabels,
     ThesisResNet18,
     baseline_detect,
     baseline_localise,
-    closest_in_view,
+    every_cluster_localise,
+    nearest_first,
 )
 from timing_stats import summary
 
@@ -172,6 +176,20 @@ def same_clusters(a: Sequence[Cluster], b: Sequence[Cluster]) -> bool:
     return True
 
 
+def same_as_baseline(
+    found: ThesisLabels, closest: Cluster | None, clusters: Sequence[Cluster]
+) -> bool:
+    """lcfusion's clusters are scikit-learn's (the same members, nearest first) and its
+    closest cluster in view is the baseline's (members and summary)."""
+    members = [found.points.beam_index[m] for m in nearest_first(found)]
+    if len(members) != len(clusters) or not all(
+        np.array_equal(m, c.beam_index) for m, c in zip(members, clusters, strict=True)
+    ):
+        return False
+    chosen = select_clusters(clusters, "closest")
+    return same_clusters([closest] if closest is not None else [], chosen)
+
+
 def lcfusion_localisation(
     scan: LaserScan,
     camera: CameraModel,
@@ -192,9 +210,17 @@ def lcfusion_localisation(
 def baseline_localisation(
     scan: LaserScan, camera: CameraModel, clustering: ClusteringConfig, proposals: ProposalConfig
 ) -> list[BoxProposal]:
-    """The thesis' localisation: scikit-learn DBSCAN, per-cluster summary, closest, boxes."""
-    chosen = closest_in_view(baseline_localise(scan, EXTRINSIC, camera, clustering))
+    """The thesis' localisation: scikit-learn DBSCAN, the closest cluster projected, boxes."""
+    _, chosen = baseline_localise(scan, EXTRINSIC, camera, clustering)
     return propose_boxes(chosen, camera, EXTRINSIC, proposals) if chosen else []
+
+
+def every_cluster_localisation(
+    scan: LaserScan, camera: CameraModel, clustering: ClusteringConfig, proposals: ProposalConfig
+) -> list[BoxProposal]:
+    """The heavier variant: every cluster projected and summarised, then closest, boxes."""
+    closest = select_clusters(every_cluster_localise(scan, EXTRINSIC, camera, clustering))
+    return propose_boxes(closest[0], camera, EXTRINSIC, proposals) if closest else []
 
 
 def points_and_features(scan: LaserScan) -> FloatArray:
@@ -220,6 +246,9 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
     engine = localiser_for(clustering.engine)
     stages: dict[str, Callable[[], object]] = {
         "baseline: localisation": lambda: baseline_localisation(
+            scan, camera, clustering, proposals
+        ),
+        "baseline, heavier variant (every cluster summarised)": lambda: every_cluster_localisation(
             scan, camera, clustering, proposals
         ),
         "lcfusion: localisation": lambda: lcfusion_localisation(scan, camera, config, engine),
@@ -267,8 +296,9 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
         "clusters_in_view": len(select_clusters(clusters, "all")),
         "same_boxes": [b.as_xyxy() for b in base] == [b.as_xyxy() for b in ours],
         "clusters_identical": same_clusters(
-            baseline_localise(scan, EXTRINSIC, camera, clustering), clusters
-        ),
+            every_cluster_localise(scan, EXTRINSIC, camera, clustering), clusters
+        )
+        and same_as_baseline(*baseline_localise(scan, EXTRINSIC, camera, clustering), clusters),
         "stages_ms": {name: summary(values) for name, values in samples.items()},
     }
 
@@ -282,13 +312,13 @@ def bench_real_scans(config: PipelineConfig, stride: int) -> dict[str, Any]:
     base_ms, ours_ms, identical = [], [], True
     for _, scan in scans:
         start = time.perf_counter()
-        base = baseline_localise(scan, EXTRINSIC, camera, config.clustering)
+        found, closest = baseline_localise(scan, EXTRINSIC, camera, config.clustering)
         middle = time.perf_counter()
         ours = localise(scan, EXTRINSIC, camera, config.clustering)
         end = time.perf_counter()
         base_ms.append((middle - start) * 1e3)
         ours_ms.append((end - middle) * 1e3)
-        identical = identical and same_clusters(base, ours)
+        identical = identical and same_as_baseline(found, closest, ours)
     sizes = [len(scan_to_points(s)) for _, s in scans]
     return {
         "scans": len(scans),

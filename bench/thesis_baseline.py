@@ -1,18 +1,24 @@
-"""The reference thesis' detection pipeline, re-created faithfully for timing comparisons.
+"""The reference thesis' detection pipeline, written plainly, for timing comparisons.
 
-Per frame: scikit-learn DBSCAN on the thesis features (Y_cam, r); a per-cluster summary with
-``cv2.projectPoints`` (the straightforward loop lcfusion started from); the closest cluster
-in view; three box proposals; each crop stretched to 256×256 and classified on its own by a
-torchvision ResNet18 (random weights: timing only) in torch eager mode; cumulative voting.
-Box proposals and voting are lcfusion's own (the thesis' rules), so that the two pipelines
-differ only where lcfusion made a different engineering choice.
+Per frame (:func:`baseline_detect`, *the* baseline of ``bench/run.py``): scikit-learn DBSCAN on
+the thesis features (Y_cam, r); the closest cluster by its nearest range (the thesis takes the
+nearest object; a cluster with no point in the image is passed over for the next nearest);
+``cv2.projectPoints`` on that cluster's points only; three box proposals; each crop stretched
+to 256×256 and classified on its own by a torchvision ResNet18 (random weights: timing only)
+in torch eager mode; cumulative voting. Box proposals and voting are lcfusion's own (the
+thesis' rules), so that the two pipelines differ only where lcfusion made a different
+engineering choice.
+
+:func:`every_cluster_localise` is a *heavier variant*, not the baseline: it summarises and
+projects every cluster in a Python loop (what lcfusion's own ``localise`` returns, so the
+benchmark checks every cluster against it); ``bench/run.py`` times it on a labelled row.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -26,6 +32,8 @@ from lcfusion.core.types import (
     Cluster,
     Extrinsic,
     FloatArray,
+    IntArray,
+    LaserPoints,
     LaserScan,
     Prediction,
     ProjectionConvention,
@@ -71,56 +79,109 @@ def _project_cv2(
     return Projection(uv, depth, front, inside)
 
 
-def baseline_localise(
-    scan: LaserScan, extrinsic: Extrinsic, camera: CameraModel, config: ClusteringConfig
-) -> list[Cluster]:
-    """scikit-learn DBSCAN on (Y_cam, r), then one summary per cluster, nearest first."""
+@dataclass(frozen=True)
+class ThesisLabels:
+    """A scan's points (laser and camera frame, metres) and their scikit-learn DBSCAN labels."""
+
+    points: LaserPoints
+    points_camera_m: FloatArray
+    labels: IntArray
+
+
+def thesis_labels(scan: LaserScan, extrinsic: Extrinsic, config: ClusteringConfig) -> ThesisLabels:
+    """scikit-learn DBSCAN on the thesis features (Y_cam, r); −1 marks noise."""
     points = scan_to_points(scan)
     points_camera = laser_to_camera(points.xyz_m, extrinsic)
     features = cluster_features(points, points_camera, "thesis", extrinsic.convention)
     if len(features) == 0:
-        return []
+        return ThesisLabels(points, points_camera, np.zeros(0, dtype=np.int64))
     labels = DBSCAN(eps=config.eps_m, min_samples=config.min_samples).fit_predict(features)
-    projection = _project_cv2(points_camera, camera, extrinsic)
-    found: list[tuple[float, float, Cluster]] = []
-    for label in np.unique(labels[labels >= 0]):
-        member = np.flatnonzero(labels == label)
-        bearings = points.bearings_rad[member]
-        xyz = points.xyz_m[member]
-        first, last = int(np.argmin(bearings)), int(np.argmax(bearings))
-        span, row, depth = None, None, None
-        front = projection.in_front[member]
-        if np.any(front):
-            depth = float(np.median(projection.depth_m[member][front]))
-        visible = projection.in_image[member]
-        if np.any(visible):
-            uv = projection.uv_px[member][visible]
-            span = (float(uv[:, 0].min()), float(uv[:, 0].max()))
-            row = float(np.median(uv[:, 1]))
-        nearest = float(points.ranges_m[member].min())
-        cluster = Cluster(
-            label=-1,
-            points_laser_m=xyz,
-            points_camera_m=points_camera[member],
-            beam_index=points.beam_index[member],
-            centroid_laser_m=xyz.mean(axis=0),
-            nearest_m=nearest,
-            bearing_min_rad=float(bearings[first]),
-            bearing_max_rad=float(bearings[last]),
-            width_m=float(np.linalg.norm(xyz[last, :2] - xyz[first, :2])),
-            pixel_span_u=span,
-            pixel_v=row,
-            depth_m=depth,
+    return ThesisLabels(points, points_camera, labels)
+
+
+def _summary(found: ThesisLabels, member: IntArray, label: int, projection: Projection) -> Cluster:
+    """The :class:`Cluster` of the points ``member`` (``projection``: of those points only)."""
+    points = found.points
+    bearings = points.bearings_rad[member]
+    xyz = points.xyz_m[member]
+    first, last = int(np.argmin(bearings)), int(np.argmax(bearings))
+    span, row, depth = None, None, None
+    if np.any(projection.in_front):
+        depth = float(np.median(projection.depth_m[projection.in_front]))
+    if np.any(projection.in_image):
+        uv = projection.uv_px[projection.in_image]
+        span = (float(uv[:, 0].min()), float(uv[:, 0].max()))
+        row = float(np.median(uv[:, 1]))
+    return Cluster(
+        label=label,
+        points_laser_m=xyz,
+        points_camera_m=found.points_camera_m[member],
+        beam_index=points.beam_index[member],
+        centroid_laser_m=xyz.mean(axis=0),
+        nearest_m=float(points.ranges_m[member].min()),
+        bearing_min_rad=float(bearings[first]),
+        bearing_max_rad=float(bearings[last]),
+        width_m=float(np.linalg.norm(xyz[last, :2] - xyz[first, :2])),
+        pixel_span_u=span,
+        pixel_v=row,
+        depth_m=depth,
+    )
+
+
+def nearest_first(found: ThesisLabels) -> list[IntArray]:
+    """Each cluster's member indices, nearest range first (then smallest bearing)."""
+    points = found.points
+    members = [
+        np.flatnonzero(found.labels == k) for k in np.unique(found.labels[found.labels >= 0])
+    ]
+    members.sort(
+        key=lambda m: (float(points.ranges_m[m].min()), float(points.bearings_rad[m].min()))
+    )
+    return members
+
+
+def closest_cluster(
+    found: ThesisLabels, camera: CameraModel, extrinsic: Extrinsic
+) -> Cluster | None:
+    """The thesis' choice: the nearest cluster, the only one projected and summarised.
+
+    Clusters are taken by their nearest range (ties: smallest bearing); the first with a
+    point in the image is the closest object (normally the first: further ones are projected
+    only when a nearer cluster lies outside the camera's view). Its ``label`` is its rank by
+    nearness among all clusters, as lcfusion numbers them.
+    """
+    for rank, member in enumerate(nearest_first(found)):
+        projection = _project_cv2(found.points_camera_m[member], camera, extrinsic)
+        if np.any(projection.in_image):
+            return _summary(found, member, rank, projection)
+    return None
+
+
+def baseline_localise(
+    scan: LaserScan, extrinsic: Extrinsic, camera: CameraModel, config: ClusteringConfig
+) -> tuple[ThesisLabels, Cluster | None]:
+    """The baseline's localisation: every point's DBSCAN label and the closest cluster."""
+    found = thesis_labels(scan, extrinsic, config)
+    return found, closest_cluster(found, camera, extrinsic)
+
+
+def every_cluster_localise(
+    scan: LaserScan, extrinsic: Extrinsic, camera: CameraModel, config: ClusteringConfig
+) -> list[Cluster]:
+    """Heavier variant (not the baseline): every cluster projected and summarised, nearest
+    first, as lcfusion's ``localise`` returns them."""
+    found = thesis_labels(scan, extrinsic, config)
+    projection = _project_cv2(found.points_camera_m, camera, extrinsic)
+    clusters = []
+    for rank, member in enumerate(nearest_first(found)):
+        part = Projection(
+            projection.uv_px[member],
+            projection.depth_m[member],
+            projection.in_front[member],
+            projection.in_image[member],
         )
-        found.append((nearest, float(bearings[first]), cluster))
-    found.sort(key=lambda item: (item[0], item[1]))
-    return [replace(c, label=index) for index, (_, _, c) in enumerate(found)]
-
-
-def closest_in_view(clusters: Sequence[Cluster]) -> Cluster | None:
-    """The thesis' choice: the nearest cluster with at least one point in the image."""
-    visible = [c for c in clusters if c.pixel_span_u is not None]
-    return min(visible, key=lambda c: (c.nearest_m, c.bearing_min_rad)) if visible else None
+        clusters.append(_summary(found, member, rank, part))
+    return clusters
 
 
 class ThesisResNet18:
@@ -156,9 +217,9 @@ class ThesisResNet18:
 
 @dataclass
 class BaselineResult:
-    """Clusters, the chosen cluster's vote and the per-stage milliseconds of one frame."""
+    """The closest cluster, its vote and the per-stage milliseconds of one frame."""
 
-    clusters: list[Cluster]
+    closest: Cluster | None
     vote: Vote | None
     timing_ms: dict[str, float] = field(default_factory=dict)
 
@@ -172,7 +233,11 @@ def baseline_detect(
     clustering: ClusteringConfig,
     proposals: ProposalConfig,
 ) -> BaselineResult:
-    """One frame of the thesis pipeline (closest object), timed per stage."""
+    """One frame of the thesis pipeline (closest object), timed per stage.
+
+    ``localise`` is the DBSCAN of every point, ``select`` the closest cluster's projection
+    and summary (:func:`closest_cluster`).
+    """
     laps: dict[str, float] = {}
     start = last = time.perf_counter()
 
@@ -182,9 +247,9 @@ def baseline_detect(
         laps[stage] = (now - last) * 1e3
         last = now
 
-    clusters = baseline_localise(scan, extrinsic, camera, clustering)
+    found = thesis_labels(scan, extrinsic, clustering)
     lap("localise")
-    chosen = closest_in_view(clusters)
+    chosen = closest_cluster(found, camera, extrinsic)
     lap("select")
     boxes = propose_boxes(chosen, camera, extrinsic, proposals) if chosen else []
     lap("proposals")
@@ -195,4 +260,4 @@ def baseline_detect(
     result = vote(predictions) if predictions else None
     lap("vote")
     laps["total"] = (time.perf_counter() - start) * 1e3
-    return BaselineResult(clusters, result, laps)
+    return BaselineResult(chosen, result, laps)
