@@ -24,9 +24,12 @@ where OpenVINO runs on a CPU with native bf16, with ``precision: bf16`` (reporte
 headline, which is the default's rate: the last two change some answers).
 
 "Localisation" is scan → clusters → boxes of the closest object (localise, select,
-propose_boxes). Prints a table (median / p90 / p99 per stage) and, with ``--json``, ends with
-one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz": …,
-"clusters_identical": …}`` (medians of this run); the full figures go to ``--output``.
+propose_boxes). "First detection" is ``first_detection.py``: seconds from starting ``lcfusion
+demo`` and ``lcfusion detect-bag`` to their first record with numba's cache empty (3 runs
+each, 1 with ``--quick``). Prints a table (median / p90 / p99 per stage) and, with ``--json``,
+ends with one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz": …,
+"clusters_identical": …, "first_detection_s": …}`` (medians of this run; first detection: the
+slowest command's median); the full figures go to ``--output``.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from first_detection import measure as measure_first_detection
 from thesis_baseline import (
     STAGES,
     ThesisLabels,
@@ -60,7 +64,7 @@ from timing_stats import summary
 from lcfusion.adapters.classifiers import describe_classifier, imagenet_labels
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
-from lcfusion.app.localisation import localise, localiser_for
+from lcfusion.app.localisation import WarmingLocaliser, localise, localiser_for
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig, ReuseConfig
 from lcfusion.core.clustering import (
     ClusteringConfig,
@@ -190,6 +194,19 @@ def same_as_baseline(
     return same_clusters([closest] if closest is not None else [], chosen)
 
 
+def ready_localiser(engine: str) -> Localiser:
+    """The localiser that ``engine`` settles on, after waiting for its warm-up.
+
+    ``"auto"``'s :class:`WarmingLocaliser` answers with numpy until the compiled engine is
+    ready; the benchmark times the engine a running robot settles on.
+    """
+    localiser = localiser_for(engine)
+    if isinstance(localiser, WarmingLocaliser):
+        localiser.wait_ready()
+        return localiser.engine
+    return localiser
+
+
 def lcfusion_localisation(
     scan: LaserScan,
     camera: CameraModel,
@@ -243,7 +260,7 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
     labels = cluster_labels(features, clustering)
     clusters = localise(scan, EXTRINSIC, camera, clustering)
     closest = select_clusters(clusters, "closest")
-    engine = localiser_for(clustering.engine)
+    engine = ready_localiser(clustering.engine)
     stages: dict[str, Callable[[], object]] = {
         "baseline: localisation": lambda: baseline_localisation(
             scan, camera, clustering, proposals
@@ -561,6 +578,11 @@ def print_table(results: dict[str, Any]) -> None:
                 f"  with {setting}: {variant['hz']:.1f} Hz; same labels as the default here: "
                 f"{variant['labels_equal_default']}"
             )
+    first = results["first_detection"]["seconds"]
+    print(
+        "first detection after the process starts, numba's cache empty (min–max): "
+        + ", ".join(f"{name} {f['min']:.2f}–{f['max']:.2f} s" for name, f in first.items())
+    )
     headline = results["headline"]
     print("headline (medians):")
     for key, value in headline.items():
@@ -630,6 +652,11 @@ def markdown_table(results: dict[str, Any]) -> str:
             lines.append(
                 f"| all objects, {setting} | – | {every['variants'][name]['hz']:.1f} Hz | – |"
             )
+    for name, first in results["first_detection"]["seconds"].items():
+        lines.append(
+            f"| first detection, `lcfusion {name}`, numba's cache empty (min–max) | – | "
+            f"{first['min']:.2f}–{first['max']:.2f} s | – |"
+        )
     lines += ["", "| stage (ms) | median | p90 | p99 |", "|---|---:|---:|---:|"]
     rows = list(local.items())
     for size, figures in e2e.items():
@@ -721,6 +748,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "all_objects_hz": results["all_objects"]["hz"],
         "clusters_identical": identical,
     }
+    results["first_detection"] = measure_first_detection(runs=1 if args.quick else 3)
+    headline["first_detection_s"] = results["first_detection"]["first_detection_s"]
     results["headline"] = headline
     results["ratios"] = {
         "localisation_speedup": headline["localisation_ms"]["baseline"]

@@ -246,3 +246,35 @@ def test_the_compiled_engine_stays_within_250_mib_on_a_60000_beam_wall(tmp_path:
     assert peak_mib <= 250  # 588 MiB before the limit; numba's own import is about 190
     clusters = json.loads(result.stdout.splitlines()[0])["clusters"]
     assert [c["n_points"] for c in clusters] == [60_000]
+
+
+def test_after_warm_up_no_rig_compiles_anything_more() -> None:
+    """In a new process: warm_up() leaves nothing for a first scan of any rig to compile."""
+    code = """
+import json
+from numba.core.registry import CPUDispatcher
+from lcfusion.adapters.numba_localise import compiled_localise, kernels, warm_up
+from lcfusion.core.clustering import ClusteringConfig
+from tests.adapters.test_numba_localise import DISTORTED, THESIS, _hall_scan
+from tests.core.scenes import CAMERA, LASER_TO_OPTICAL
+
+def signatures():
+    return {name: len(f.signatures) for name, f in vars(kernels).items()
+            if isinstance(f, CPUDispatcher)}
+
+warm_up()
+warm = signatures()
+for extrinsic, camera in [(THESIS, CAMERA), (THESIS, None), (None, None),
+                          (LASER_TO_OPTICAL, CAMERA), (LASER_TO_OPTICAL, DISTORTED),
+                          (THESIS, DISTORTED)]:
+    for features in ("thesis", "xy"):
+        compiled_localise(_hall_scan(1, invalid=5), extrinsic, camera,
+                          ClusteringConfig(features=features), z_m=0.3)
+print(json.dumps([warm, signatures()]))
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    warm, after = json.loads(run.stdout.strip().splitlines()[-1])
+    assert warm["localise_translated"] >= 1
+    assert warm["summarise"] >= 1
+    assert warm["dbscan_labels"] >= 1
+    assert after == warm

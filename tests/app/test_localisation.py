@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import logging
 import sys
+import threading
+import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -42,9 +45,67 @@ def test_auto_and_numba_take_the_compiled_localiser_when_numba_is_installed() ->
     from lcfusion.adapters.numba_localise import compiled_localise
 
     assert localisation.localiser_for("numba") is compiled_localise
-    assert localisation.localiser_for("auto") is compiled_localise
-    engine: Localiser = compiled_localise  # it implements the port
+    auto = localisation.localiser_for("auto")
+    assert isinstance(auto, localisation.WarmingLocaliser)
+    assert auto.wait_ready(timeout_s=300.0)
+    assert auto.engine is compiled_localise
+    engine: Localiser = auto  # it implements the port
     assert engine(SCAN)
+
+
+def _spy(calls: list[str], name: str) -> Localiser:
+    def localise(
+        scan: object,
+        extrinsic: object = None,
+        camera: object = None,
+        config: object = None,
+        z_m: float = 0.0,
+    ) -> list[object]:
+        calls.append(name)
+        return numpy_localise(scan, extrinsic, camera, config, z_m)  # type: ignore[arg-type]
+
+    return localise  # type: ignore[return-value]
+
+
+def test_the_warming_localiser_answers_with_numpy_until_the_compiled_one_is_loaded(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    calls: list[str] = []
+    release = threading.Event()
+    monkeypatch.setattr(localisation, "numpy_localise", _spy(calls, "numpy"))
+
+    def slow_load() -> Localiser:
+        release.wait(timeout=30.0)
+        return _spy(calls, "compiled")
+
+    loads: list[str] = []
+    warming = localisation.WarmingLocaliser(lambda: loads.append("load") or slow_load())
+    reference = numpy_localise(SCAN, Extrinsic.thesis(), CAMERA)
+    time.sleep(0.05)
+    assert loads == []  # nothing is loaded before the first scan is localised
+    before = warming(SCAN, Extrinsic.thesis(), CAMERA)
+    assert not warming.wait_ready(timeout_s=0.01)
+    assert loads == ["load"]
+    release.set()
+    assert warming.wait_ready(timeout_s=30.0)
+    after = warming(SCAN, Extrinsic.thesis(), CAMERA)
+    assert calls == ["numpy", "compiled"]
+    for clusters in (before, after):
+        assert [c.beam_index.tolist() for c in clusters] == [
+            c.beam_index.tolist() for c in reference
+        ]
+
+
+def test_a_failing_warm_up_leaves_numpy_and_says_why(caplog: pytest.LogCaptureFixture) -> None:
+    def broken() -> Localiser:
+        raise RuntimeError("no LLVM here")
+
+    with caplog.at_level(logging.WARNING, logger=localisation.__name__):
+        warming = localisation.WarmingLocaliser(broken)
+        assert not warming.wait_ready(timeout_s=30.0)
+    assert warming.engine is numpy_localise
+    assert "no LLVM here" in caplog.text
+    assert warming(SCAN)
 
 
 @pytest.mark.usefixtures("without_numba")

@@ -15,6 +15,7 @@ import pytest
 from lcfusion.adapters.sim.scenario import (
     LightingSpec,
     Scenario,
+    TextureSpec,
     list_scenarios,
     load_scenario,
     parse_scenario,
@@ -24,6 +25,7 @@ from lcfusion.adapters.sim.world import (
     ROBOT_BODY,
     build_world,
     laser_to_camera_extrinsic,
+    load_texture_image,
 )
 from lcfusion.errors import ScenarioError
 
@@ -132,3 +134,23 @@ def test_importing_the_sim_adapter_does_not_import_mujoco() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("photo", ["coffee", "chelsea", "astronaut", "rocket", "cat"])
+def test_a_skimage_photo_has_skimages_own_pixels(photo: str) -> None:
+    from skimage import data
+
+    texture = TextureSpec(skimage=photo)  # type: ignore[arg-type]
+    image = load_texture_image(load_scenario("thesis_lab"), texture)
+    expected = np.asarray(getattr(data, photo)(), dtype=np.uint8)
+    np.testing.assert_array_equal(image, expected)
+
+
+def test_building_a_bundled_world_does_not_import_skimage_io() -> None:
+    code = (
+        "import sys; from lcfusion.adapters.sim.scenario import load_scenario; "
+        "from lcfusion.adapters.sim.world import build_world; "
+        "build_world(load_scenario('thesis_lab')); print('skimage.io' in sys.modules)"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "False"

@@ -9,6 +9,6 @@ imports only ``lcfusion.core``.
 
 from __future__ import annotations
 
-from .localiser import compiled_labels, compiled_localise
+from .localiser import compiled_labels, compiled_localise, warm_up
 
-__all__ = ["compiled_labels", "compiled_localise"]
+__all__ = ["compiled_labels", "compiled_localise", "warm_up"]

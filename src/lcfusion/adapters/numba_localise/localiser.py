@@ -11,12 +11,14 @@ Otherwise the points, camera-frame points and features come from numpy
 ``breakpoint``) label them in numpy, a distorted camera projects them with
 :func:`~lcfusion.core.geometry.project_points`, and the compiled kernels do the rest.
 
-numba compiles the kernels on first use (about 10 s, once per machine: the compiled code is
-cached on disk, and later processes load it in well under a second).
+numba compiles the kernels on first use (about 6–12 s, once per machine: the compiled code is
+cached on disk, and later processes load it in well under a second); :func:`warm_up` does it
+ahead of the first scan (``lcfusion.app.localisation`` runs it on a background thread).
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -47,6 +49,7 @@ from lcfusion.core.types import (
     IntArray,
     LaserScan,
     ProjectionConvention,
+    Transform3D,
 )
 from lcfusion.errors import ClusteringError
 
@@ -58,7 +61,7 @@ from .kernels import (
     summarise,
 )
 
-__all__ = ["COMPILED_MAX_BEAMS", "compiled_labels", "compiled_localise"]
+__all__ = ["COMPILED_MAX_BEAMS", "compiled_labels", "compiled_localise", "warm_up"]
 
 #: Scans of more beams than this are localised by numpy's engine (the same clusters): the
 #: compiled DBSCAN keeps every candidate pair, which grows with the square of the points that
@@ -253,3 +256,25 @@ def _table(
     for array in arrays[:3] + arrays[4:5]:
         array.setflags(write=False)
     return ClusterTable(*arrays)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel for the set-ups robots use.
+
+    Localises a small scan four ways: the thesis' translation-only extrinsic with an
+    undistorted camera, and no extrinsic nor camera (the single-call kernel), a rotated
+    optical extrinsic with an undistorted camera, and the same with a distorted one (DBSCAN
+    and summaries as separate kernels, the projection given). The results are discarded;
+    later scans of those set-ups run compiled code at once. Several seconds with an empty
+    cache, ≈ 0.3 s with a full one.
+    """
+    ranges = np.full(32, 2.0)
+    ranges[10:14] = 1.0
+    scan = LaserScan(0.0, "laser", -0.4, 0.025, 0.02, 8.0, ranges)
+    camera = CameraModel.from_intrinsics(100.0, 100.0, 49.5, 39.5, 100, 80)
+    distorted = CameraModel.from_intrinsics(100.0, 100.0, 49.5, 39.5, 100, 80, (0.1, 0.0, 0, 0))
+    optical = Extrinsic(Transform3D.from_rpy(-math.pi / 2, 0.0, -math.pi / 2, (0.0, 0.1, 0.0)))
+    compiled_localise(scan, Extrinsic.thesis(), camera)
+    compiled_localise(scan)  # no extrinsic: a writable zero translation, another signature
+    compiled_localise(scan, optical, camera)
+    compiled_localise(scan, optical, distorted)
