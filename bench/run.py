@@ -20,16 +20,19 @@ bags, localisation only: they have no images).
 
 "All objects" is the default pipeline with ``selection="all"``; beside it, interleaved, run
 the same with classification reuse on (static scene), with ``model.input_size: 160`` and,
-where OpenVINO runs on a CPU with native bf16, with ``precision: bf16`` (reported, not in the
-headline, which is the default's rate: the last two change some answers).
+where OpenVINO runs, with ``precision: int8`` and (on a CPU with native bf16) ``precision:
+bf16`` (reported, not in the headline, which is the default's rate: the last three change some
+answers). int8's accuracy is ``int8.py``'s: top-1 on the 36 photos and agreement with f32 on
+1072 real crops.
 
 "Localisation" is scan → clusters → boxes of the closest object (localise, select,
 propose_boxes). "First detection" is ``first_detection.py``: seconds from starting ``lcfusion
 demo`` and ``lcfusion detect-bag`` to their first record with numba's cache empty (3 runs
 each, 1 with ``--quick``). Prints a table (median / p90 / p99 per stage) and, with ``--json``,
 ends with one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz": …,
-"clusters_identical": …, "first_detection_s": …}`` (medians of this run; first detection: the
-slowest command's median); the full figures go to ``--output``.
+"clusters_identical": …, "first_detection_s": …, "int8": {"all_objects_hz", "top1_photos",
+"top1_photos_f32", "agreement_with_f32"}}`` (medians of this run; first detection: the slowest
+command's median; int8's accuracy: shares, 0–1); the full figures go to ``--output``.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ from typing import Any
 import cv2
 import numpy as np
 from first_detection import measure as measure_first_detection
+from int8 import int8_accuracy
 from thesis_baseline import (
     STAGES,
     ThesisLabels,
@@ -433,6 +437,7 @@ def bench_end_to_end(
 VARIANTS = {
     "input_160": "`model.input_size: 160`",
     "bf16": "`precision: bf16` (OpenVINO)",
+    "int8": "`precision: int8` (OpenVINO)",
 }
 
 
@@ -578,6 +583,12 @@ def print_table(results: dict[str, Any]) -> None:
                 f"  with {setting}: {variant['hz']:.1f} Hz; same labels as the default here: "
                 f"{variant['labels_equal_default']}"
             )
+    if "int8" in results:
+        top1, agree = results["int8"]["top1_photos"], results["int8"]["agreement_with_f32"]
+        print(
+            f"int8: top-1 on the {top1['n']} photos {top1['int8']:.1%} (f32 {top1['f32']:.1%}); "
+            f"top-1 agreement with f32 on {agree['n']} real crops {agree['top1_agreement']:.1%}"
+        )
     first = results["first_detection"]["seconds"]
     print(
         "first detection after the process starts, numba's cache empty (min–max): "
@@ -652,6 +663,16 @@ def markdown_table(results: dict[str, Any]) -> str:
             lines.append(
                 f"| all objects, {setting} | – | {every['variants'][name]['hz']:.1f} Hz | – |"
             )
+    if "int8" in results:
+        top1, agree = results["int8"]["top1_photos"], results["int8"]["agreement_with_f32"]
+        lines.append(
+            f"| top-1 on the {top1['n']} photos, f32 / int8 | – | {top1['f32']:.1%} / "
+            f"{top1['int8']:.1%} | – |"
+        )
+        lines.append(
+            f"| int8: top-1 agreement with f32, {agree['n']} real crops | – | "
+            f"{agree['top1_agreement']:.1%} | – |"
+        )
     for name, first in results["first_detection"]["seconds"].items():
         lines.append(
             f"| first detection, `lcfusion {name}`, numba's cache empty (min–max) | – | "
@@ -699,8 +720,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     extra = {}
     if pipeline.classifier.name == "efficientnet_lite0":
         models = {"input_160": ModelConfig(threads=args.threads, input_size=160)}
-        if getattr(pipeline.classifier, "backend", "") == "openvino" and cpu_bf16():
-            models["bf16"] = ModelConfig(threads=args.threads, precision="bf16")
+        if getattr(pipeline.classifier, "backend", "") == "openvino":
+            models["int8"] = ModelConfig(threads=args.threads, precision="int8")
+            if cpu_bf16():
+                models["bf16"] = ModelConfig(threads=args.threads, precision="bf16")
         extra = {
             name: build_pipeline(CAMERAS["640x480"], EXTRINSIC, DetectorConfig(model=model))
             for name, model in models.items()
@@ -748,6 +771,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         "all_objects_hz": results["all_objects"]["hz"],
         "clusters_identical": identical,
     }
+    if "int8" in extra:
+        results["int8"] = int8_accuracy(pipeline.classifier, extra["int8"].classifier)
+        headline["int8"] = {
+            "all_objects_hz": results["all_objects"]["variants"]["int8"]["hz"],
+            "top1_photos": results["int8"]["top1_photos"]["int8"],
+            "top1_photos_f32": results["int8"]["top1_photos"]["f32"],
+            "agreement_with_f32": results["int8"]["agreement_with_f32"]["top1_agreement"],
+        }
     results["first_detection"] = measure_first_detection(runs=1 if args.quick else 3)
     headline["first_detection_s"] = results["first_detection"]["first_detection_s"]
     results["headline"] = headline

@@ -61,7 +61,11 @@ def test_layer_imports_only_from_itself_or_below(layer: str, forbidden: tuple[st
 @pytest.mark.parametrize(
     ("engine", "allowed"),
     [
-        ("openvino", {"adapters/classifiers/openvino_runtime.py"}),
+        (
+            "openvino",
+            {"adapters/classifiers/openvino_runtime.py", "adapters/classifiers/openvino_int8.py"},
+        ),
+        ("nncf", {"adapters/classifiers/openvino_int8.py"}),
         ("numba", {"adapters/numba_localise/kernels.py"}),
         (
             "onnxruntime",

@@ -107,9 +107,15 @@ def build_classifier(config: ModelConfig | None = None) -> Classifier:
 
     Raises:
         ClassifierError: unknown model, missing or mismatched weights, unusable backend,
-            device or precision (bf16 without OpenVINO or native bf16).
+            device or precision (bf16 without OpenVINO or native bf16; int8 without
+            OpenVINO or nncf).
+        SimulationError: int8's first build needs the simulator, and MuJoCo is unavailable.
     """
     config = config if config is not None else ModelConfig()
+    if config.precision == "int8" and config.name in BUILTIN_MODELS:
+        from lcfusion.app.int8_model import ensure_int8_model
+
+        ensure_int8_model(config)  # built once, from the f32 export (about a minute)
     return load_classifier(
         config.name,
         device=config.device,

@@ -8,7 +8,8 @@ A detector settings file (every key optional; shown with its defaults)::
       backend: auto                # auto (OpenVINO, else ONNX Runtime, else torch) | torch
                                    # | onnx | openvino
       precision: auto              # auto (= f32) | f32 | bf16 (OpenVINO on a CPU with
-                                   # native bf16: faster, changes some labels)
+                                   # native bf16: faster, changes some labels) | int8
+                                   # (OpenVINO; quantised on first use; changes some labels)
       threads: null                # inference threads (null: the backend's default)
       weights: null                # a state-dict file replacing the built-in weights
       input_size: null             # network input side, px (null: the model's, 224)
@@ -100,7 +101,9 @@ class ModelConfig(BaseModel):
             Runtime, else torch), ``"torch"``, ``"onnx"`` (ONNX Runtime) or ``"openvino"``.
         precision: ``"auto"`` (f32), ``"f32"`` or ``"bf16"`` (OpenVINO on a CPU with native
             bf16 only: ≈ 2.2× faster and changes some labels, measured in
-            ``docs/performance.md``, "OpenVINO / bf16").
+            ``docs/performance.md``, "OpenVINO / bf16") or ``"int8"`` (OpenVINO, a built-in
+            model quantised on first use, :mod:`lcfusion.app.int8_model`; faster, changes
+            some labels: ``docs/performance.md``, "Int8").
         threads: inference threads, or ``None`` for the backend's default.
         weights: a state-dict file replacing a built-in model's weights, or ``None``.
         input_size: side of the square network input, pixels, replacing a built-in model's
@@ -114,7 +117,7 @@ class ModelConfig(BaseModel):
     name: str = "efficientnet_lite0"
     device: Literal["auto", "cpu", "cuda"] = "auto"
     backend: Literal["auto", "torch", "onnx", "openvino"] = "auto"
-    precision: Literal["auto", "f32", "bf16"] = "auto"
+    precision: Literal["auto", "f32", "bf16", "int8"] = "auto"
     threads: int | None = Field(default=None, ge=1)
     weights: Path | None = None
     input_size: int | None = Field(default=None, ge=32)

@@ -14,7 +14,10 @@ logs a warning and tries the next; a named backend raises instead.
 
 Precision (``precision``): ``"auto"`` and ``"f32"`` run f32 with every backend; ``"bf16"``
 runs only with OpenVINO on a CPU with native bf16 (:mod:`.openvino_runtime`: faster, and it
-changes some answers, so ``"auto"`` does not choose it).
+changes some answers, so ``"auto"`` does not choose it); ``"int8"`` runs a built-in model's
+int8 quantisation with OpenVINO (:mod:`.openvino_int8`, cached beside the ONNX export; built by
+``lcfusion build-int8`` or the first use through ``lcfusion.app.bootstrap.build_classifier``;
+opt-in for the same reason).
 
 Who imports it: the composition root (:mod:`lcfusion.app.bootstrap`), the public API's
 ``load_classifier``, benchmarks and tests; it imports only ``lcfusion.core``.
@@ -165,7 +168,9 @@ def load_classifier(
         preprocessing: replaces the model's default preprocessing (e.g.
             ``Preprocessing.thesis()``, the stretch-to-256 policy).
         download: let ResNet18 download torchvision's ImageNet weights when not cached.
-        precision: ``"auto"``, ``"f32"`` or ``"bf16"`` (OpenVINO only).
+        precision: ``"auto"``, ``"f32"``, ``"bf16"`` or ``"int8"`` (the last two: OpenVINO
+            only; ``"int8"``: a built-in model whose int8 file is built, see the module
+            docstring).
 
     Raises:
         ClassifierError: unknown model, backend or precision, bf16 without OpenVINO (or on a
@@ -176,13 +181,17 @@ def load_classifier(
         raise ClassifierError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if precision not in PRECISIONS:
         raise ClassifierError(f"precision must be one of {PRECISIONS}, got {precision!r}")
-    if precision == "bf16" and backend in ("torch", "onnx"):
+    if precision in ("bf16", "int8") and backend in ("torch", "onnx"):
         raise ClassifierError(
-            f"precision 'bf16' needs the OpenVINO backend; backend {backend!r} runs f32 only"
+            f"precision {precision!r} needs the OpenVINO backend; backend {backend!r} runs f32 only"
         )
     text = str(name_or_path)
     is_file = text.lower().endswith(".onnx")
     if is_file:
+        if precision == "int8":
+            raise ClassifierError(
+                f"precision 'int8' runs a built-in model's quantisation, not a file ({text})"
+            )
         if backend == "torch":
             raise ClassifierError(f"{text} is an ONNX file; it cannot run with backend 'torch'")
         if not Path(text).is_file():
@@ -193,7 +202,9 @@ def load_classifier(
         )
     order = _auto_order(device, precision, is_file) if backend == "auto" else [backend]
     if not order:
-        needs = "openvino, on the CPU" if precision == "bf16" else "openvino or onnxruntime"
+        needs = (
+            "openvino, on the CPU" if precision in ("bf16", "int8") else "openvino or onnxruntime"
+        )
         raise ClassifierError(
             f"{text} with device {device!r} and precision {precision!r} needs {needs} "
             "(pip install 'lcfusion[openvino]')"
@@ -208,12 +219,25 @@ def load_classifier(
     return _load(order[-1], text, device, threads, weights, preprocessing, download, precision)
 
 
+def _built_int8_model(name: str, f32_model: Path) -> Path:
+    """The int8 IR of a built-in model's export; an error saying how to build it if missing."""
+    from lcfusion.adapters.classifiers.openvino_int8 import int8_model_path
+
+    path = int8_model_path(f32_model)
+    if not path.is_file():
+        raise ClassifierError(
+            f"the int8 model of {name} is not built yet ({path}): run `lcfusion build-int8`, "
+            "or let `lcfusion.app.bootstrap.build_classifier` build it on first use"
+        )
+    return path
+
+
 def _auto_order(device: str, precision: str, is_file: bool) -> list[str]:
     """The backends ``backend="auto"`` tries, in order, for this device and precision."""
     order = []
     if device != "cuda" and openvino_available():
         order.append("openvino")
-    if precision != "bf16":
+    if precision not in ("bf16", "int8"):
         if onnx_runtime_available() and (device != "cuda" or _onnx_runtime_has_cuda()):
             order.append("onnx")
         if not is_file:
@@ -258,6 +282,8 @@ def _load(
         # The export carries the preprocessing in its metadata.
         path = cached_onnx_export(name_or_path, weights, preprocessing, download)
         preprocessing = None
+        if precision == "int8":
+            path = _built_int8_model(name_or_path, path)
     else:
         path = Path(name_or_path)
     if backend == "openvino":

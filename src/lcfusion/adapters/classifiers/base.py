@@ -28,8 +28,9 @@ __all__ = ["DEFAULT_THREADS", "PRECISIONS", "BatchClassifier"]
 #: Default intra-op thread count of the ONNX Runtime and OpenVINO backends (the thesis'
 #: robot had 2 cores).
 DEFAULT_THREADS = 2
-#: Accepted values of a classifier's ``precision`` setting (``"bf16"``: OpenVINO only).
-PRECISIONS: tuple[str, ...] = ("auto", "f32", "bf16")
+#: Accepted values of a classifier's ``precision`` setting (``"bf16"``, ``"int8"``: OpenVINO
+#: only; ``"int8"`` runs the model quantised by :mod:`.openvino_int8`).
+PRECISIONS: tuple[str, ...] = ("auto", "f32", "bf16", "int8")
 
 
 class BatchClassifier(ABC):

@@ -88,10 +88,11 @@ def _dims(shape: ov.PartialShape) -> Dims:
 
 
 def _resolve_precision(precision: str, core: ov.Core) -> str:
-    """The precision to compile for: ``"f32"`` or ``"bf16"``; checks the CPU can do bf16."""
+    """The precision hint to compile with: ``"f32"`` or ``"bf16"`` (``"int8"``: the quantised
+    layers run in int8 whatever the hint, the others in f32); checks the CPU can do bf16."""
     if precision not in PRECISIONS:
         raise ClassifierError(f"precision must be one of {PRECISIONS}, got {precision!r}")
-    if precision == "auto":
+    if precision in ("auto", "int8"):
         return AUTO_PRECISION
     if precision == "bf16" and not cpu_has_native_bf16(core):
         raise ClassifierError(
@@ -123,13 +124,13 @@ class OpenVinoClassifier(OnnxFileClassifier):
     """An OpenVINO compiled model (CPU plugin, latency hint) behind the Classifier port.
 
     Args:
-        path: the ``.onnx`` file.
+        path: the ``.onnx`` file (or an OpenVINO IR ``.xml``, as the int8 model is).
         spec: name, labels and preprocessing; read from the file's metadata when omitted.
         threads: inference threads (``INFERENCE_NUM_THREADS``, default
             :data:`~.base.DEFAULT_THREADS`); they are pinned to cores only when there are
             as many as the machine has cores.
         device: ``"auto"`` or ``"cpu"`` (both the CPU plugin).
-        precision: ``"auto"``, ``"f32"`` or ``"bf16"`` (see the module docstring).
+        precision: ``"auto"``, ``"f32"``, ``"bf16"`` or ``"int8"`` (see the module docstring).
         preprocessing: replaces the spec's preprocessing (e.g. another resize policy).
 
     Raises:
@@ -158,6 +159,12 @@ class OpenVinoClassifier(OnnxFileClassifier):
             model = core.read_model(str(path))
         except Exception as err:  # OpenVINO raises untyped RuntimeErrors for bad files
             raise ClassifierError(f"cannot load ONNX model {path}: {err}") from err
+        if precision == "int8" and not any(
+            op.get_type_name() == "FakeQuantize" for op in model.get_ordered_ops()
+        ):
+            raise ClassifierError(
+                f"precision 'int8' needs a quantised model; {path} has no quantised layer"
+            )
         key = ["framework", SPEC_METADATA_KEY]
         metadata = model.get_rt_info(key).astype(str) if model.has_rt_info(key) else None
         spec = onnx_model_spec(
@@ -189,7 +196,7 @@ class OpenVinoClassifier(OnnxFileClassifier):
         self._compiler: threading.Thread | None = None
         self._failed: set[int] = set()
         compiled_for = dynamic.get_property("INFERENCE_PRECISION_HINT")
-        self._precision = str(compiled_for.get_type_name())
+        self._precision = "int8" if precision == "int8" else str(compiled_for.get_type_name())
         super().__init__(spec, path, threads)
         _LIVE.add(self)
 
@@ -281,7 +288,8 @@ class OpenVinoClassifier(OnnxFileClassifier):
 
     @property
     def precision(self) -> str:
-        """The inference precision OpenVINO compiled the model for: ``"f32"`` or ``"bf16"``."""
+        """The inference precision OpenVINO compiled the model for: ``"f32"`` or ``"bf16"``,
+        or ``"int8"`` for a quantised model."""
         return self._precision
 
     def forward(self, batch: Float32Array) -> NDArray[np.floating]:

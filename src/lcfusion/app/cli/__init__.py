@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "lcfusion.app.cli.bag",
     "lcfusion.app.cli.calibrate",
     "lcfusion.app.cli.export_onnx",
+    "lcfusion.app.cli.build_int8",
     "lcfusion.app.cli.detect",
     "lcfusion.app.cli.ros",
     "lcfusion.app.cli.navigate",

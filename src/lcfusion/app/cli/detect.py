@@ -37,7 +37,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"))
     parser.add_argument("--backend", choices=("auto", "torch", "onnx", "openvino"))
     parser.add_argument(
-        "--precision", choices=("auto", "f32", "bf16"), help="bf16: OpenVINO backend only"
+        "--precision",
+        choices=("auto", "f32", "bf16", "int8"),
+        help="bf16, int8: OpenVINO backend only (int8: built on first use, see build-int8)",
     )
     parser.add_argument("--threads", type=int, help="inference threads")
     parser.add_argument("--all", action="store_true", help="every cluster in view, not the closest")
