@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -11,11 +12,13 @@ import numpy as np
 import pytest
 from tests.fakes import FakeClassifier
 
+from lcfusion.adapters.classifiers import openvino_int8
 from lcfusion.app import bootstrap, int8_model
 from lcfusion.app.cli import build_parser
 from lcfusion.app.config import ModelConfig
 from lcfusion.core.preprocessing import Preprocessing
 from lcfusion.core.types import Prediction
+from lcfusion.errors import ClassifierError
 
 
 @pytest.fixture
@@ -41,6 +44,7 @@ def build_parts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, An
     monkeypatch.setattr(int8_model, "load_classifier", lambda *args, **kwargs: f32)
     monkeypatch.setattr(int8_model, "calibration_crops", calibration)
     monkeypatch.setattr(int8_model, "quantise_int8", quantise)
+    monkeypatch.setattr(int8_model, "check_int8_available", lambda: None)
     parts.update(f32_file=f32_file, int8_file=int8_file)
     return parts
 
@@ -55,6 +59,16 @@ def test_a_missing_int8_model_is_built_from_the_f32_export_once(
     ]
     assert int8_model.ensure_int8_model(ModelConfig(precision="int8")) == path
     assert build_parts["calibrated"] == 1  # the second call found the file
+
+
+def test_without_nncf_the_build_stops_before_calibrating(
+    build_parts: dict[str, Any], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(sys.modules, "nncf", None)
+    monkeypatch.setattr(int8_model, "check_int8_available", openvino_int8.check_int8_available)
+    with pytest.raises(ClassifierError, match=r"pip install 'lcfusion\[int8\]'\): nncf not"):
+        int8_model.ensure_int8_model(ModelConfig(precision="int8"))
+    assert build_parts["calibrated"] == 0
 
 
 def test_build_classifier_with_int8_builds_the_model_first(

@@ -27,7 +27,11 @@ import numpy as np
 
 from lcfusion.adapters.classifiers import cached_onnx_export, load_classifier
 from lcfusion.adapters.classifiers.calibration_photos import photo_crops
-from lcfusion.adapters.classifiers.openvino_int8 import int8_model_path, quantise_int8
+from lcfusion.adapters.classifiers.openvino_int8 import (
+    check_int8_available,
+    int8_model_path,
+    quantise_int8,
+)
 from lcfusion.app.config import ModelConfig
 from lcfusion.core.ports import Classifier
 from lcfusion.core.preprocessing import preprocess_batch
@@ -104,6 +108,7 @@ def ensure_int8_model(config: ModelConfig | None = None) -> Path:
     path = int8_model_path(f32_model)
     if path.is_file():
         return path
+    check_int8_available()
     _LOG.warning("building the int8 model of %s (once, about a minute): %s", config.name, path)
     f32 = load_classifier(
         config.name,

@@ -4,10 +4,11 @@
 (``.xml`` + ``.bin``) whose convolutions run in int8: NNCF's post-training quantisation
 (``nncf.quantize``, the symmetric ``PERFORMANCE`` preset, statistics of every calibration
 batch given, in order, fast bias correction), the first convolution and the classifier
-layer kept in f32 (:data:`KEPT_IN_F32`: quantising them cost the most agreement with f32 in
-the trials of ``docs/performance.md``, "Int8"). The same calibration batches give the same
-file, byte for byte. :func:`int8_model_path` is where the cache keeps it, keyed by the f32
-file (itself keyed by the weights' content) and :data:`RECIPE`.
+layer kept in f32 (:data:`KEPT_IN_F32`: in trials, quantising them too cost agreement with
+f32, and the ``MIXED`` preset agreed less than ``PERFORMANCE``). The same calibration
+batches give the same file (in a new process byte for byte; within one, OpenVINO numbers
+generated node names from a counter). :func:`int8_model_path` is where the cache keeps it,
+keyed by the f32 file (itself keyed by the weights' content) and :data:`RECIPE`.
 
 Calibration crops are the caller's (``lcfusion.app.int8_model``: the simulator's missions and
 :func:`~.calibration_photos.photo_crops`). Needs ``nncf`` (extra ``[int8]``); nncf and openvino
@@ -17,6 +18,7 @@ are imported inside the functions, and only here and in :mod:`.openvino_runtime`
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,12 +27,25 @@ from lcfusion.adapters.classifiers.catalog import cache_dir
 from lcfusion.core.preprocessing import Float32Array
 from lcfusion.errors import ClassifierError
 
-__all__ = ["KEPT_IN_F32", "RECIPE", "int8_model_path", "quantise_int8"]
+__all__ = ["KEPT_IN_F32", "RECIPE", "check_int8_available", "int8_model_path", "quantise_int8"]
 
 #: Layers left in f32 when the model has them (EfficientNet-Lite0's stem and classifier).
 KEPT_IN_F32 = ("/conv_stem/Conv/WithoutBiases", "/classifier/Gemm/WithoutBiases")
 #: What the cache key names: a change of any setting here makes a new file.
 RECIPE = "nncf-ptq performance-preset fast-bias-correction f32:stem,classifier calib:v1"
+
+
+def check_int8_available() -> None:
+    """Raise :class:`ClassifierError` naming the extra unless nncf and openvino are installed.
+
+    (Checked before a build spends its time on calibration.)
+    """
+    missing = [m for m in ("nncf", "openvino") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ClassifierError(
+            f"int8 quantisation needs nncf and openvino (pip install 'lcfusion[int8]'): "
+            f"{', '.join(missing)} not installed"
+        )
 
 
 def int8_model_path(f32_model: Path) -> Path:
