@@ -54,30 +54,14 @@ from reduced_models import interleaved_ms, photos_and_crops  # noqa: E402
 from lcfusion.adapters.classifiers import BatchClassifier, load_classifier  # noqa: E402
 from lcfusion.adapters.formats.image import load_image_rgb  # noqa: E402
 from lcfusion.adapters.formats.scan_file import load_scan  # noqa: E402
+from lcfusion.app.int8_model import CropRecorder  # noqa: E402
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig  # noqa: E402
 from lcfusion.core.preprocessing import preprocess_batch  # noqa: E402
-from lcfusion.core.types import Prediction, UInt8Image  # noqa: E402
+from lcfusion.core.types import UInt8Image  # noqa: E402
 
 SCENARIOS = ("thesis_lab", "corridor", "cluttered_room")
 #: The backend every other is compared with.
 REFERENCE = "onnx f32"
-
-
-class RecordingClassifier:
-    """A classifier's stand-in that keeps a copy of every crop passed to :meth:`classify`."""
-
-    def __init__(self, inner: BatchClassifier) -> None:
-        self.inner = inner
-        self.crops: list[UInt8Image] = []
-
-    def __getattr__(self, attribute: str) -> Any:
-        """Everything else (name, labels, backend …) is the wrapped classifier's."""
-        return getattr(self.inner, attribute)
-
-    def classify(self, crops: Sequence[UInt8Image], top_k: int = 5) -> list[Prediction]:
-        """Copy the crops (they are views into the frame), then classify them."""
-        self.crops.extend(np.array(crop) for crop in crops)
-        return self.inner.classify(crops, top_k)
 
 
 def probabilities(classifier: BatchClassifier, crops: list[UInt8Image]) -> NDArray[np.float64]:
@@ -108,7 +92,7 @@ def agreement(reference: NDArray[np.float64], other: NDArray[np.float64]) -> dic
 
 def acfr_crops(classifier: BatchClassifier) -> list[UInt8Image]:
     """Every box the pipeline classifies (all clusters in view) on the five ACFR frames."""
-    recorder = RecordingClassifier(classifier)
+    recorder = CropRecorder(classifier)
     config = PipelineConfig.model_validate(
         {"selection": "all", "proposals": {"laser_height_m": GUESSED_LASER_HEIGHT_M}}
     )
@@ -190,7 +174,7 @@ def demo_runs(
     for scenario in SCENARIOS:
         runs[scenario] = {}
         for name, classifier in backends.items():
-            recorder = RecordingClassifier(classifier)
+            recorder = CropRecorder(classifier)
             out = folder / scenario / name.replace(" ", "_")
             runs[scenario][name] = demo_run(scenario, recorder, out)
             if name == REFERENCE:

@@ -79,7 +79,12 @@ def test_the_warming_localiser_answers_with_numpy_until_the_compiled_one_is_load
         return _spy(calls, "compiled")
 
     loads: list[str] = []
-    warming = localisation.WarmingLocaliser(lambda: loads.append("load") or slow_load())
+
+    def counted_load() -> Localiser:
+        loads.append("load")
+        return slow_load()
+
+    warming = localisation.WarmingLocaliser(counted_load)
     reference = numpy_localise(SCAN, Extrinsic.thesis(), CAMERA)
     time.sleep(0.05)
     assert loads == []  # nothing is loaded before the first scan is localised
