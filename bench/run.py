@@ -7,10 +7,12 @@ noisy machine. Inputs: a 361-beam SICK LMS200 scan (180°, 0.5°) of five cylind
 640×480 and 1920×1080 images, and every real scan of ``../shared/data`` (CARMEN logs and ROS
 bags, localisation only: they have no images).
 
-* **baseline** — the thesis (``thesis_baseline.py``): scikit-learn DBSCAN on (Y_cam, r), a
-  per-cluster summary with ``cv2.projectPoints``, the closest cluster, three crops stretched
-  to 256×256, torchvision ResNet18 (random weights) in torch eager, one crop per forward pass,
-  cumulative voting.
+* **baseline** — the thesis' steps written plainly (``thesis_baseline.py``): scikit-learn
+  DBSCAN on (Y_cam, r), the closest cluster by its nearest range, ``cv2.projectPoints`` on that
+  cluster only, three crops stretched to 256×256, torchvision ResNet18 (random weights) in
+  torch eager, one crop per forward pass, cumulative voting. A heavier variant that summarises
+  and projects every cluster (what lcfusion's ``localise`` returns) is timed on its own,
+  labelled row and checks every cluster's summary; it is not the baseline of any ratio.
 * **lcfusion** — the library's defaults: ``build_pipeline(camera, extrinsic)`` (the
   compiled localiser when numba is installed, else the numpy one: exact DBSCAN and cluster
   summaries either way; EfficientNet-Lite0 through OpenVINO f32, else ONNX Runtime, one
@@ -18,13 +20,19 @@ bags, localisation only: they have no images).
 
 "All objects" is the default pipeline with ``selection="all"``; beside it, interleaved, run
 the same with classification reuse on (static scene), with ``model.input_size: 160`` and,
-where OpenVINO runs on a CPU with native bf16, with ``precision: bf16`` (reported, not in the
-headline, which is the default's rate: the last two change some answers).
+where OpenVINO runs, with ``precision: int8`` and (on a CPU with native bf16) ``precision:
+bf16`` (reported, not in the headline, which is the default's rate: the last three change some
+answers). int8's accuracy is ``int8.py``'s: top-1 on the 36 photos and agreement with f32 on
+1072 real crops.
 
 "Localisation" is scan → clusters → boxes of the closest object (localise, select,
-propose_boxes). Prints a table (median / p90 / p99 per stage) and, with ``--json``, ends with
-one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz": …,
-"clusters_identical": …}`` (medians of this run); the full figures go to ``--output``.
+propose_boxes). "First detection" is ``first_detection.py``: seconds from starting ``lcfusion
+demo`` and ``lcfusion detect-bag`` to their first record with numba's cache empty (3 runs
+each, 1 with ``--quick``). Prints a table (median / p90 / p99 per stage) and, with ``--json``,
+ends with one JSON line ``{"localisation_ms": …, "end_to_end_hz": …, "all_objects_hz": …,
+"clusters_identical": …, "first_detection_s": …, "int8": {"all_objects_hz", "top1_photos",
+"top1_photos_f32", "agreement_with_f32"}}`` (medians of this run; first detection: the slowest
+command's median; int8's accuracy: shares, 0–1); the full figures go to ``--output``.
 """
 
 from __future__ import annotations
@@ -44,19 +52,23 @@ from typing import Any
 
 import cv2
 import numpy as np
+from first_detection import measure as measure_first_detection
+from int8 import int8_accuracy
 from thesis_baseline import (
     STAGES,
+    ThesisLabels,
     ThesisResNet18,
     baseline_detect,
     baseline_localise,
-    closest_in_view,
+    every_cluster_localise,
+    nearest_first,
 )
 from timing_stats import summary
 
 from lcfusion.adapters.classifiers import describe_classifier, imagenet_labels
 from lcfusion.app.bootstrap import build_pipeline
 from lcfusion.app.config import DetectorConfig, ModelConfig
-from lcfusion.app.localisation import localise, localiser_for
+from lcfusion.app.localisation import WarmingLocaliser, localise, localiser_for
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig, ReuseConfig
 from lcfusion.core.clustering import (
     ClusteringConfig,
@@ -172,6 +184,33 @@ def same_clusters(a: Sequence[Cluster], b: Sequence[Cluster]) -> bool:
     return True
 
 
+def same_as_baseline(
+    found: ThesisLabels, closest: Cluster | None, clusters: Sequence[Cluster]
+) -> bool:
+    """lcfusion's clusters are scikit-learn's (the same members, nearest first) and its
+    closest cluster in view is the baseline's (members and summary)."""
+    members = [found.points.beam_index[m] for m in nearest_first(found)]
+    if len(members) != len(clusters) or not all(
+        np.array_equal(m, c.beam_index) for m, c in zip(members, clusters, strict=True)
+    ):
+        return False
+    chosen = select_clusters(clusters, "closest")
+    return same_clusters([closest] if closest is not None else [], chosen)
+
+
+def ready_localiser(engine: str) -> Localiser:
+    """The localiser that ``engine`` settles on, after waiting for its warm-up.
+
+    ``"auto"``'s :class:`WarmingLocaliser` answers with numpy until the compiled engine is
+    ready; the benchmark times the engine a running robot settles on.
+    """
+    localiser = localiser_for(engine)
+    if isinstance(localiser, WarmingLocaliser):
+        localiser.wait_ready()
+        return localiser.engine
+    return localiser
+
+
 def lcfusion_localisation(
     scan: LaserScan,
     camera: CameraModel,
@@ -192,9 +231,17 @@ def lcfusion_localisation(
 def baseline_localisation(
     scan: LaserScan, camera: CameraModel, clustering: ClusteringConfig, proposals: ProposalConfig
 ) -> list[BoxProposal]:
-    """The thesis' localisation: scikit-learn DBSCAN, per-cluster summary, closest, boxes."""
-    chosen = closest_in_view(baseline_localise(scan, EXTRINSIC, camera, clustering))
+    """The thesis' localisation: scikit-learn DBSCAN, the closest cluster projected, boxes."""
+    _, chosen = baseline_localise(scan, EXTRINSIC, camera, clustering)
     return propose_boxes(chosen, camera, EXTRINSIC, proposals) if chosen else []
+
+
+def every_cluster_localisation(
+    scan: LaserScan, camera: CameraModel, clustering: ClusteringConfig, proposals: ProposalConfig
+) -> list[BoxProposal]:
+    """The heavier variant: every cluster projected and summarised, then closest, boxes."""
+    closest = select_clusters(every_cluster_localise(scan, EXTRINSIC, camera, clustering))
+    return propose_boxes(closest[0], camera, EXTRINSIC, proposals) if closest else []
 
 
 def points_and_features(scan: LaserScan) -> FloatArray:
@@ -217,9 +264,12 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
     labels = cluster_labels(features, clustering)
     clusters = localise(scan, EXTRINSIC, camera, clustering)
     closest = select_clusters(clusters, "closest")
-    engine = localiser_for(clustering.engine)
+    engine = ready_localiser(clustering.engine)
     stages: dict[str, Callable[[], object]] = {
         "baseline: localisation": lambda: baseline_localisation(
+            scan, camera, clustering, proposals
+        ),
+        "baseline, heavier variant (every cluster summarised)": lambda: every_cluster_localisation(
             scan, camera, clustering, proposals
         ),
         "lcfusion: localisation": lambda: lcfusion_localisation(scan, camera, config, engine),
@@ -267,8 +317,9 @@ def bench_localisation(repeats: int, config: PipelineConfig) -> dict[str, Any]:
         "clusters_in_view": len(select_clusters(clusters, "all")),
         "same_boxes": [b.as_xyxy() for b in base] == [b.as_xyxy() for b in ours],
         "clusters_identical": same_clusters(
-            baseline_localise(scan, EXTRINSIC, camera, clustering), clusters
-        ),
+            every_cluster_localise(scan, EXTRINSIC, camera, clustering), clusters
+        )
+        and same_as_baseline(*baseline_localise(scan, EXTRINSIC, camera, clustering), clusters),
         "stages_ms": {name: summary(values) for name, values in samples.items()},
     }
 
@@ -282,13 +333,13 @@ def bench_real_scans(config: PipelineConfig, stride: int) -> dict[str, Any]:
     base_ms, ours_ms, identical = [], [], True
     for _, scan in scans:
         start = time.perf_counter()
-        base = baseline_localise(scan, EXTRINSIC, camera, config.clustering)
+        found, closest = baseline_localise(scan, EXTRINSIC, camera, config.clustering)
         middle = time.perf_counter()
         ours = localise(scan, EXTRINSIC, camera, config.clustering)
         end = time.perf_counter()
         base_ms.append((middle - start) * 1e3)
         ours_ms.append((end - middle) * 1e3)
-        identical = identical and same_clusters(base, ours)
+        identical = identical and same_as_baseline(found, closest, ours)
     sizes = [len(scan_to_points(s)) for _, s in scans]
     return {
         "scans": len(scans),
@@ -386,6 +437,7 @@ def bench_end_to_end(
 VARIANTS = {
     "input_160": "`model.input_size: 160`",
     "bf16": "`precision: bf16` (OpenVINO)",
+    "int8": "`precision: int8` (OpenVINO)",
 }
 
 
@@ -531,6 +583,17 @@ def print_table(results: dict[str, Any]) -> None:
                 f"  with {setting}: {variant['hz']:.1f} Hz; same labels as the default here: "
                 f"{variant['labels_equal_default']}"
             )
+    if "int8" in results:
+        top1, agree = results["int8"]["top1_photos"], results["int8"]["agreement_with_f32"]
+        print(
+            f"int8: top-1 on the {top1['n']} photos {top1['int8']:.1%} (f32 {top1['f32']:.1%}); "
+            f"top-1 agreement with f32 on {agree['n']} real crops {agree['top1_agreement']:.1%}"
+        )
+    first = results["first_detection"]["seconds"]
+    print(
+        "first detection after the process starts, numba's cache empty (min–max): "
+        + ", ".join(f"{name} {f['min']:.2f}–{f['max']:.2f} s" for name, f in first.items())
+    )
     headline = results["headline"]
     print("headline (medians):")
     for key, value in headline.items():
@@ -600,6 +663,21 @@ def markdown_table(results: dict[str, Any]) -> str:
             lines.append(
                 f"| all objects, {setting} | – | {every['variants'][name]['hz']:.1f} Hz | – |"
             )
+    if "int8" in results:
+        top1, agree = results["int8"]["top1_photos"], results["int8"]["agreement_with_f32"]
+        lines.append(
+            f"| top-1 on the {top1['n']} photos, f32 / int8 | – | {top1['f32']:.1%} / "
+            f"{top1['int8']:.1%} | – |"
+        )
+        lines.append(
+            f"| int8: top-1 agreement with f32, {agree['n']} real crops | – | "
+            f"{agree['top1_agreement']:.1%} | – |"
+        )
+    for name, first in results["first_detection"]["seconds"].items():
+        lines.append(
+            f"| first detection, `lcfusion {name}`, numba's cache empty (min–max) | – | "
+            f"{first['min']:.2f}–{first['max']:.2f} s | – |"
+        )
     lines += ["", "| stage (ms) | median | p90 | p99 |", "|---|---:|---:|---:|"]
     rows = list(local.items())
     for size, figures in e2e.items():
@@ -642,8 +720,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     extra = {}
     if pipeline.classifier.name == "efficientnet_lite0":
         models = {"input_160": ModelConfig(threads=args.threads, input_size=160)}
-        if getattr(pipeline.classifier, "backend", "") == "openvino" and cpu_bf16():
-            models["bf16"] = ModelConfig(threads=args.threads, precision="bf16")
+        if getattr(pipeline.classifier, "backend", "") == "openvino":
+            models["int8"] = ModelConfig(threads=args.threads, precision="int8")
+            if cpu_bf16():
+                models["bf16"] = ModelConfig(threads=args.threads, precision="bf16")
         extra = {
             name: build_pipeline(CAMERAS["640x480"], EXTRINSIC, DetectorConfig(model=model))
             for name, model in models.items()
@@ -691,6 +771,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         "all_objects_hz": results["all_objects"]["hz"],
         "clusters_identical": identical,
     }
+    if "int8" in extra:
+        results["int8"] = int8_accuracy(pipeline.classifier, extra["int8"].classifier)
+        headline["int8"] = {
+            "all_objects_hz": results["all_objects"]["variants"]["int8"]["hz"],
+            "top1_photos": results["int8"]["top1_photos"]["int8"],
+            "top1_photos_f32": results["int8"]["top1_photos"]["f32"],
+            "agreement_with_f32": results["int8"]["agreement_with_f32"]["top1_agreement"],
+        }
+    results["first_detection"] = measure_first_detection(runs=1 if args.quick else 3)
+    headline["first_detection_s"] = results["first_detection"]["first_detection_s"]
     results["headline"] = headline
     results["ratios"] = {
         "localisation_speedup": headline["localisation_ms"]["baseline"]
