@@ -204,16 +204,26 @@ class ModelSpec:
         name: short model name, e.g. ``"efficientnet_lite0"``.
         labels: class names indexed by output unit.
         preprocessing: how crops become network inputs.
+        unknown_threshold: the open-set threshold (a probability in (0, 1)): a crop whose
+            top-1 probability falls below it is answered ``unknown``
+            (:func:`lcfusion.core.open_set.open_set_predictions`); ``None`` (the built-in
+            models) keeps the closed-set answer.
     """
 
     name: str
     labels: tuple[str, ...]
     preprocessing: Preprocessing
+    unknown_threshold: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "labels", tuple(self.labels))
         if not self.labels:
             raise ClassifierError(f"model {self.name!r} needs at least one label")
+        t = self.unknown_threshold
+        if t is not None and not 0.0 < t < 1.0:
+            raise ClassifierError(
+                f"model {self.name!r}: unknown_threshold must be in (0, 1), got {t}"
+            )
 
     @property
     def n_classes(self) -> int:

@@ -35,7 +35,8 @@ from lcfusion.adapters.classifiers.catalog import (
     export_cache_path,
     imagenet_labels,
 )
-from lcfusion.core.preprocessing import Preprocessing
+from lcfusion.adapters.classifiers.model_dir import read_model_dir
+from lcfusion.core.preprocessing import ModelSpec, Preprocessing
 from lcfusion.errors import ClassifierError
 
 __all__ = [
@@ -153,8 +154,9 @@ def load_classifier(
 
     Args:
         name_or_path: ``"efficientnet_lite0"`` (default model, offline ImageNet weights),
-            ``"resnet18"`` (the thesis' model; needs ``weights`` or torchvision's cache), or
-            a path to an ``.onnx`` classifier.
+            ``"resnet18"`` (the thesis' model; needs ``weights`` or torchvision's cache),
+            a path to an ``.onnx`` classifier, or a model directory (``model.onnx`` +
+            ``model.json``, :mod:`.model_dir`).
         device: ``"auto"`` (GPU when the chosen backend sees one), ``"cpu"`` or ``"cuda"``
             (OpenVINO runs on the CPU only).
         backend: ``"auto"`` (OpenVINO, else ONNX Runtime, else torch; see the module
@@ -181,6 +183,11 @@ def load_classifier(
             f"precision 'bf16' needs the OpenVINO backend; backend {backend!r} runs f32 only"
         )
     text = str(name_or_path)
+    spec = None
+    if Path(text).is_dir():
+        # A model directory (lcfusion finetune): its model.json gives the spec.
+        model_dir = read_model_dir(Path(text))
+        text, spec = str(model_dir.onnx_path), model_dir.spec
     is_file = text.lower().endswith(".onnx")
     if is_file:
         if backend == "torch":
@@ -189,7 +196,8 @@ def load_classifier(
             raise ClassifierError(f"ONNX model {text} does not exist")
     elif text not in BUILTIN_MODELS:
         raise ClassifierError(
-            f"unknown model {text!r}: use one of {', '.join(BUILTIN_MODELS)} or a .onnx file"
+            f"unknown model {text!r}: use one of {', '.join(BUILTIN_MODELS)}, "
+            "a .onnx file or a model directory"
         )
     order = _auto_order(device, precision, is_file) if backend == "auto" else [backend]
     if not order:
@@ -201,11 +209,13 @@ def load_classifier(
     for candidate in order[:-1]:
         try:
             return _load(
-                candidate, text, device, threads, weights, preprocessing, download, precision
+                candidate, text, device, threads, weights, preprocessing, download, precision, spec
             )
         except ClassifierError as err:
             _log.warning("backend %s failed for %s (%s); trying the next", candidate, text, err)
-    return _load(order[-1], text, device, threads, weights, preprocessing, download, precision)
+    return _load(
+        order[-1], text, device, threads, weights, preprocessing, download, precision, spec
+    )
 
 
 def _auto_order(device: str, precision: str, is_file: bool) -> list[str]:
@@ -230,8 +240,10 @@ def _load(
     preprocessing: Preprocessing | None,
     download: bool,
     precision: str,
+    spec: ModelSpec | None = None,
 ) -> BatchClassifier:
-    """One backend's classifier for a built-in model name or an ``.onnx`` path."""
+    """One backend's classifier for a built-in model name or an ``.onnx`` path (``spec``:
+    a model directory's, instead of the file's metadata)."""
     if backend == "torch":
         try:
             from lcfusion.adapters.classifiers.torch_models import load_torch_classifier
@@ -264,8 +276,15 @@ def _load(
         from lcfusion.adapters.classifiers.openvino_runtime import OpenVinoClassifier
 
         return OpenVinoClassifier(
-            path, threads=threads, device=device, precision=precision, preprocessing=preprocessing
+            path,
+            spec=spec,
+            threads=threads,
+            device=device,
+            precision=precision,
+            preprocessing=preprocessing,
         )
     from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
 
-    return OnnxClassifier(path, threads=threads, device=device, preprocessing=preprocessing)
+    return OnnxClassifier(
+        path, spec=spec, threads=threads, device=device, preprocessing=preprocessing
+    )

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from lcfusion.core.open_set import open_set_predictions
 from lcfusion.core.preprocessing import (
     Float32Array,
     ModelSpec,
@@ -93,5 +94,13 @@ class BatchClassifier(ABC):
         return softmax(logits, axis=1)
 
     def classify(self, crops: Sequence[UInt8Image], top_k: int = 5) -> list[Prediction]:
-        """Classify every crop in one batch; ``len(result) == len(crops)``."""
-        return top_k_predictions(self.probabilities(crops), self._spec.labels, top_k)
+        """Classify every crop in one batch; ``len(result) == len(crops)``.
+
+        A spec with an ``unknown_threshold`` answers ``unknown`` below it
+        (:func:`~lcfusion.core.open_set.open_set_predictions`).
+        """
+        probabilities = self.probabilities(crops)
+        threshold = self._spec.unknown_threshold
+        if threshold is not None:
+            return open_set_predictions(probabilities, self._spec.labels, top_k, threshold)
+        return top_k_predictions(probabilities, self._spec.labels, top_k)

@@ -9,7 +9,6 @@ model's preprocessing size. The model's :class:`~lcfusion.core.preprocessing.Mod
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from collections.abc import Sequence
@@ -19,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lcfusion.adapters.classifiers.onnx_file import SPEC_METADATA_KEY
+from lcfusion.adapters.classifiers.onnx_file import SPEC_METADATA_KEY, spec_to_metadata
 from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
 from lcfusion.adapters.classifiers.torch_models import TorchClassifier
 from lcfusion.core.preprocessing import preprocess_batch, softmax
@@ -123,13 +122,7 @@ def export_onnx(
         model = onnx.load(str(partial))
         entry = model.metadata_props.add()
         entry.key = SPEC_METADATA_KEY
-        entry.value = json.dumps(
-            {
-                "name": spec.name,
-                "labels": list(spec.labels),
-                "preprocessing": spec.preprocessing.to_dict(),
-            }
-        )
+        entry.value = spec_to_metadata(spec)
         onnx.checker.check_model(model)
         onnx.save(model, str(partial))
         partial.replace(out)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from lcfusion.adapters.classifiers.base import DEFAULT_THREADS, BatchClassifier
@@ -27,6 +28,7 @@ __all__ = [
     "checked_threads",
     "onnx_model_spec",
     "spec_from_metadata",
+    "spec_to_metadata",
 ]
 
 #: Metadata key under which lcfusion stores a model's spec (JSON) in an exported file.
@@ -47,10 +49,29 @@ def spec_from_metadata(text: str, source: str) -> ModelSpec:
             raise TypeError("labels must be a list and preprocessing an object")
     except (ValueError, KeyError, TypeError) as err:
         raise ClassifierError(f"malformed {SPEC_METADATA_KEY} metadata in {source}: {err}") from err
+    threshold = data.get("unknown_threshold")
+    if threshold is not None and not isinstance(threshold, int | float):
+        raise ClassifierError(
+            f"malformed {SPEC_METADATA_KEY} metadata in {source}: unknown_threshold must be "
+            f"a number or null, got {threshold!r}"
+        )
     return ModelSpec(
         name=str(name),
         labels=tuple(str(label) for label in labels),
         preprocessing=Preprocessing.from_dict(preprocessing),
+        unknown_threshold=None if threshold is None else float(threshold),
+    )
+
+
+def spec_to_metadata(spec: ModelSpec) -> str:
+    """The JSON that :func:`spec_from_metadata` reads back into ``spec``."""
+    return json.dumps(
+        {
+            "name": spec.name,
+            "labels": list(spec.labels),
+            "preprocessing": spec.preprocessing.to_dict(),
+            "unknown_threshold": spec.unknown_threshold,
+        }
     )
 
 
@@ -103,7 +124,7 @@ def onnx_model_spec(
                 "metadata; pass a ModelSpec with its labels"
             )
     if preprocessing is not None:
-        spec = ModelSpec(spec.name, spec.labels, preprocessing)
+        spec = replace(spec, preprocessing=preprocessing)
     if side is not None and side != spec.preprocessing.input_size:
         raise ClassifierError(
             f"ONNX model {path} takes {side}×{side} inputs but the preprocessing makes "
