@@ -20,6 +20,7 @@ __all__ = [
     "ClassifierError",
     "ClusteringError",
     "ConfigError",
+    "DatasetError",
     "EvaluationError",
     "FormatError",
     "ImageError",
@@ -131,6 +132,10 @@ class TrackingError(LcfusionError):
 
 class WorkerError(LcfusionError):
     """A pool of workers cannot start (no Ray, an unreachable cluster) or lost its workers."""
+
+
+class DatasetError(LcfusionError):
+    """A training image folder is unusable (no classes, a class with too few images)."""
 
 
 def describe_validation_error(err: ValidationError) -> str:

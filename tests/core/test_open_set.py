@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from lcfusion.core.open_set import (
-    MAX_THRESHOLD,
     UNKNOWN_LABEL,
     choose_unknown_threshold,
     open_set_predictions,
@@ -34,28 +33,29 @@ def test_a_threshold_outside_zero_one_is_refused(threshold: float) -> None:
         open_set_predictions(np.array([[1.0, 0.0, 0.0]]), LABELS, 1, threshold)
 
 
-def test_the_threshold_rejects_at_most_the_given_fraction_of_correct_crops() -> None:
+def test_the_threshold_is_halfway_between_chance_and_the_validation_quantile() -> None:
     top1 = np.linspace(0.5, 0.99, 100)
     correct = np.ones(100, dtype=bool)
-    threshold = choose_unknown_threshold(top1, correct, n_classes=3, reject_fraction=0.05)
-    assert np.count_nonzero(top1 < threshold) <= 5
-    assert np.count_nonzero(top1 < threshold) >= 4  # the highest such threshold
-    assert threshold in top1
+    threshold = choose_unknown_threshold(top1, correct, n_classes=4, reject_fraction=0.05)
+    quantile = top1[4]  # five of the hundred lie at or below it
+    assert threshold == pytest.approx((quantile + 0.25) / 2)
+    assert np.count_nonzero(top1 < threshold) == 0
 
 
 def test_wrong_answers_do_not_move_the_threshold() -> None:
     top1 = np.array([0.9, 0.8, 0.95, 0.3, 0.2])
     correct = np.array([True, True, True, False, False])
-    assert choose_unknown_threshold(top1, correct, n_classes=2, reject_fraction=0.0) == 0.8
+    threshold = choose_unknown_threshold(top1, correct, n_classes=2, reject_fraction=0.0)
+    assert threshold == pytest.approx((0.8 + 0.5) / 2)
 
 
-def test_few_crops_give_their_smallest_correct_probability() -> None:
+def test_few_crops_take_their_smallest_correct_probability() -> None:
     top1 = np.array([0.97, 0.91, 0.99])
-    assert choose_unknown_threshold(top1, np.ones(3, bool), n_classes=5) == 0.91
+    assert choose_unknown_threshold(top1, np.ones(3, bool), n_classes=5) == pytest.approx(0.555)
 
 
 def test_the_threshold_stays_between_chance_and_below_a_saturated_softmax() -> None:
-    assert choose_unknown_threshold(np.ones(10), np.ones(10, bool), 5) == MAX_THRESHOLD
+    assert choose_unknown_threshold(np.ones(10), np.ones(10, bool), 2) == 0.75
     assert choose_unknown_threshold(np.full(10, 0.1), np.ones(10, bool), 4) == 0.25
     assert choose_unknown_threshold(np.full(3, 0.9), np.zeros(3, bool), 4) == 0.25
 
@@ -75,3 +75,23 @@ def test_a_model_spec_refuses_a_threshold_outside_zero_one(threshold: float) -> 
 
     with pytest.raises(ClassifierError, match="unknown_threshold must be in"):
         ModelSpec("m", LABELS, Preprocessing.imagenet(), unknown_threshold=threshold)
+
+
+def test_prototypes_are_unit_mean_directions_and_similarity_is_the_best_cosine() -> None:
+    from lcfusion.core.open_set import class_prototypes, prototype_similarity
+
+    features = np.array([[2.0, 0.0], [4.0, 0.0], [0.0, 3.0]])
+    prototypes = class_prototypes(features, np.array([0, 0, 1]), 2)
+    np.testing.assert_allclose(prototypes, [[1.0, 0.0], [0.0, 1.0]])
+    similarity = prototype_similarity(np.array([[1.0, 1.0], [5.0, 0.0], [-1.0, 0.0]]), prototypes)
+    np.testing.assert_allclose(similarity, [np.sqrt(0.5), 1.0, 0.0])
+
+
+def test_the_novelty_gate_sits_between_negatives_and_validation_crops() -> None:
+    from lcfusion.core.open_set import choose_novelty_gate
+
+    validation = np.linspace(0.6, 0.9, 100)
+    gate = choose_novelty_gate(validation, np.array([0.1, 0.3]), reject_fraction=0.0)
+    assert gate == pytest.approx((0.6 + 0.3) / 2)
+    # Overlapping negatives: the validation crops keep their recall.
+    assert choose_novelty_gate(validation, np.array([0.95]), reject_fraction=0.0) == 0.6

@@ -67,6 +67,7 @@ if TYPE_CHECKING:
         SceneRecorder,
         SceneScore,
     )
+    from lcfusion.app.finetune import FinetuneTools
     from lcfusion.app.ros_node import LivePorts
     from lcfusion.app.tracking import FrameTracker
     from lcfusion.core.clustering import ClusteringConfig
@@ -91,6 +92,7 @@ __all__ = [
     "evaluate_bag",
     "evaluate_bag_preset",
     "evaluate_sim",
+    "finetune_tools",
     "load_calibration",
     "load_camera",
     "load_extrinsic",
@@ -119,6 +121,29 @@ def build_classifier(config: ModelConfig | None = None) -> Classifier:
         weights=config.weights,
         preprocessing=model_preprocessing(config),
     )
+
+
+def finetune_tools(cache: Path | None = None) -> FinetuneTools:
+    """EfficientNet-Lite0's frozen feature network and its feature cache (``cache``, default
+    ``$LCFUSION_CACHE/features``), for :func:`lcfusion.app.finetune.finetune`.
+
+    Raises:
+        ClassifierError: torch, timm or the weights are missing.
+    """
+    from lcfusion.adapters.classifiers.catalog import cache_dir
+    from lcfusion.adapters.classifiers.feature_cache import FeatureCache
+    from lcfusion.app.finetune import FinetuneTools
+    from lcfusion.errors import ClassifierError
+
+    try:
+        from lcfusion.adapters.classifiers.finetune_torch import FEATURE_DIM, Lite0Features
+    except ImportError as err:
+        raise ClassifierError(
+            f"finetune needs torch, timm and onnx (pip install 'lcfusion[torch,onnx]'): {err}"
+        ) from err
+    features = Lite0Features()
+    folder = cache if cache is not None else cache_dir() / "features"
+    return FinetuneTools(features, FeatureCache(folder, features.model_key, FEATURE_DIM))
 
 
 def model_preprocessing(config: ModelConfig) -> Preprocessing | None:

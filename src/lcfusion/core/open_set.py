@@ -5,6 +5,13 @@ scores the threshold ``t`` itself, beside the model's C probabilities, and the t
 over the C + 1 scores. So ``unknown`` comes first exactly when every class scores below
 ``t``, and summing scores over a cluster's boxes (cumulative voting) weighs a rejection like
 any other answer of the same strength.
+
+Beside the 1000 ImageNet classes (``--keep-imagenet``) the new classes need another guard:
+a linear head trained on a few crops of a printed marker also scores high on keyboards and
+monitors. There the new outputs are *gated*: each class has a prototype (the mean direction
+of its training features), and a crop whose features are less similar (cosine) to every
+prototype than a gate chosen on the validation crops and on negative photos gets no new
+class (:func:`choose_novelty_gate`).
 """
 
 from __future__ import annotations
@@ -20,18 +27,18 @@ from lcfusion.errors import ClassifierError
 
 __all__ = [
     "DEFAULT_REJECT_FRACTION",
-    "MAX_THRESHOLD",
     "UNKNOWN_LABEL",
+    "choose_novelty_gate",
     "choose_unknown_threshold",
+    "class_prototypes",
     "open_set_predictions",
+    "prototype_similarity",
 ]
 
 #: The label of an open-set rejection.
 UNKNOWN_LABEL = "unknown"
 #: Fraction of the correctly classified validation crops the chosen threshold may reject.
 DEFAULT_REJECT_FRACTION = 0.02
-#: Highest threshold chosen: a softmax that saturates at 1.0 still leaves room above it.
-MAX_THRESHOLD = 0.99
 
 
 def open_set_predictions(
@@ -63,11 +70,13 @@ def choose_unknown_threshold(
 ) -> float:
     """The open-set threshold chosen on a validation split.
 
-    The highest threshold that rejects at most ``reject_fraction`` of the correctly
-    classified validation crops: the ``reject_fraction`` quantile of their top-1
-    probabilities (an observed value, so for fewer than ``1 / reject_fraction`` crops the
-    smallest one, which is kept). Clipped to [1 / ``n_classes``, :data:`MAX_THRESHOLD`]:
-    never below chance, and below a saturated softmax. Without a correct crop, chance.
+    Halfway between chance (1 / ``n_classes``) and q, the ``reject_fraction`` quantile of
+    the correctly classified validation crops' top-1 probabilities (an observed value, so for
+    fewer than ``1 / reject_fraction`` crops the smallest one). q alone is the highest
+    threshold that keeps all but that fraction of them; a validation split of a few crops
+    per class overestimates how sure the model is of views it has not seen (held-out marker
+    views fell below the smallest validation probability), hence the margin. It stays
+    below 1 even for a saturated softmax; without a correct crop, it is chance.
 
     Args:
         top1_probabilities: (N,) each validation crop's top-1 probability.
@@ -90,4 +99,49 @@ def choose_unknown_threshold(
     if kept.size == 0:
         return chance
     quantile = float(np.quantile(kept, reject_fraction, method="lower"))
-    return float(min(max(quantile, chance), MAX_THRESHOLD))
+    return (max(quantile, chance) + chance) / 2.0
+
+
+def class_prototypes(
+    features: NDArray[np.floating], labels: NDArray[np.integer], n_classes: int
+) -> NDArray[np.float32]:
+    """(K, D) unit-length mean direction of each class's (N, D) features.
+
+    Preconditions: every class in ``range(n_classes)`` has at least one row.
+    """
+    unit = _unit_rows(np.asarray(features, dtype=np.float64))
+    means = np.stack([unit[np.asarray(labels) == k].mean(axis=0) for k in range(n_classes)])
+    return _unit_rows(means).astype(np.float32)
+
+
+def prototype_similarity(
+    features: NDArray[np.floating], prototypes: NDArray[np.floating]
+) -> NDArray[np.float64]:
+    """(N,) each feature row's largest cosine similarity to any prototype."""
+    unit = _unit_rows(np.asarray(features, dtype=np.float64))
+    similarity: NDArray[np.float64] = (unit @ np.asarray(prototypes, np.float64).T).max(axis=1)
+    return similarity
+
+
+def choose_novelty_gate(
+    validation_similarity: NDArray[np.floating],
+    negative_similarity: NDArray[np.floating],
+    reject_fraction: float = DEFAULT_REJECT_FRACTION,
+) -> float:
+    """The prototype similarity below which a crop is none of the new classes.
+
+    Halfway between the most similar negative (a photo of something else) and the
+    ``reject_fraction`` quantile of the validation crops' similarities; when the two
+    overlap, that quantile itself (the validation crops keep their recall).
+    """
+    low = float(np.quantile(np.asarray(validation_similarity), reject_fraction, method="lower"))
+    high_negative = float(np.max(negative_similarity)) if len(negative_similarity) else -1.0
+    if high_negative >= low:
+        return low
+    return (low + high_negative) / 2.0
+
+
+def _unit_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    norms = np.linalg.norm(rows, axis=1, keepdims=True)
+    unit: NDArray[np.float64] = rows / np.maximum(norms, 1e-12)
+    return unit

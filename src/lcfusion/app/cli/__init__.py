@@ -31,6 +31,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "lcfusion.app.cli.export_onnx",
     "lcfusion.app.cli.detect",
     "lcfusion.app.cli.classify",
+    "lcfusion.app.cli.finetune",
     "lcfusion.app.cli.ros",
     "lcfusion.app.cli.navigate",
     "lcfusion.app.cli.demo",
