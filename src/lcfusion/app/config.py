@@ -3,7 +3,7 @@
 A detector settings file (every key optional; shown with its defaults)::
 
     model:
-      name: efficientnet_lite0     # or resnet18, or a path to an .onnx classifier
+      name: efficientnet_lite0     # or resnet18, an .onnx classifier, a model directory
       device: auto                 # auto | cpu | cuda
       backend: auto                # auto (OpenVINO, else ONNX Runtime, else torch) | torch
                                    # | onnx | openvino
@@ -94,7 +94,8 @@ class ModelConfig(BaseModel):
     """Which classifier to build and where it runs (see ``load_classifier``).
 
     Attributes:
-        name: ``"efficientnet_lite0"``, ``"resnet18"`` or a path to an ``.onnx`` file.
+        name: ``"efficientnet_lite0"``, ``"resnet18"``, a path to an ``.onnx`` file or a
+            model directory (``lcfusion finetune``: ``model.onnx`` + ``model.json``).
         device: ``"auto"``, ``"cpu"`` or ``"cuda"``.
         backend: ``"auto"`` (OpenVINO when installed and the device is not CUDA, else ONNX
             Runtime, else torch), ``"torch"``, ``"onnx"`` (ONNX Runtime) or ``"openvino"``.

@@ -51,7 +51,9 @@ def register(subparsers: Any) -> None:
     detect.add_argument("--all", action="store_true", help="recognise every cluster in view")
     detect.add_argument("--config", type=Path, help="detector settings YAML (see docs)")
     detect.add_argument(
-        "--model", help="efficientnet_lite0 (default), resnet18 or a .onnx (overrides --config)"
+        "--model",
+        help="efficientnet_lite0 (default), resnet18, a .onnx or a model directory "
+        "(overrides --config)",
     )
     detect.add_argument("--device", choices=("auto", "cpu", "cuda"))
     detect.add_argument("--no-camera", action="store_true", help="localisation only")

@@ -30,7 +30,9 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         "--seconds", type=float, help="sim-time limit, replacing the scenario's time_limit_s"
     )
     parser.add_argument(
-        "--model", default="efficientnet_lite0", help="classifier name or .onnx file"
+        "--model",
+        default="efficientnet_lite0",
+        help="classifier name, .onnx file or model directory (lcfusion finetune)",
     )
     parser.add_argument("--threads", type=int, default=1, help="classifier threads (1)")
     parser.add_argument(

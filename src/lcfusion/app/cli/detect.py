@@ -31,7 +31,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--extrinsic", type=Path, required=True, help="laser→camera YAML")
     parser.add_argument("--config", type=Path, help="detector settings YAML (see docs)")
     parser.add_argument(
-        "--model", help="efficientnet_lite0 (default), resnet18, or a path to an .onnx file"
+        "--model",
+        help="efficientnet_lite0 (default), resnet18, an .onnx file or a model directory",
     )
     parser.add_argument("--weights", type=Path, help="state-dict file for the built-in model")
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"))

@@ -22,7 +22,9 @@ def _common(parser: argparse.ArgumentParser) -> None:
         "--params", type=Path, help="settings YAML (layout: lcfusion.app.config.RosNodeConfig)"
     )
     parser.add_argument("--name", default="lcfusion", help="ROS node name (default: lcfusion)")
-    parser.add_argument("--model", help="efficientnet_lite0, resnet18 or a .onnx file")
+    parser.add_argument(
+        "--model", help="efficientnet_lite0, resnet18, a .onnx file or a model directory"
+    )
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"), help="inference device")
     parser.add_argument("--all", action="store_true", help="recognise every cluster in view")
     parser.add_argument("--labels", nargs="+", help="objects of interest (ImageNet labels)")

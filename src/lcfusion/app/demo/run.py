@@ -73,7 +73,8 @@ class DemoOptions:
         scenario: a bundled scenario name or a YAML path.
         out_dir: output folder; ``None`` writes no report (e.g. only a bag).
         seconds: sim-time limit replacing the scenario's ``time_limit_s``.
-        model: classifier name or ``.onnx`` path (ignored when a classifier is given).
+        model: classifier name, ``.onnx`` path or model directory (ignored when a
+            classifier is given).
         threads: classifier inference threads (``None``: the backend's default).
         video: write ``camera.mp4``.
         bag_path: also record the sensors into this bag (a file for ROS 1, a folder for
