@@ -343,6 +343,16 @@ def _mcap_writer(
     return McapResultWriter(path, static_transforms)
 
 
+def _with_crops(recorder: ResultRecorder | None, folder: Path | None) -> ResultRecorder | None:
+    """``recorder`` and, with ``folder``, the crop harvest (``--save-crops``) beside it."""
+    if folder is None:
+        return recorder
+    from lcfusion.adapters.formats.crop_harvest import CropHarvester
+    from lcfusion.app.recorders import combine_recorders
+
+    return combine_recorders(recorder, CropHarvester(folder))
+
+
 @contextlib.contextmanager
 def _closed_on_error(recorder: ResultRecorder | None) -> Iterator[None]:
     """Close ``recorder`` (finishing its file) when building the rest of a run fails."""
@@ -364,6 +374,7 @@ def detect_bag(
     progress: bool = False,
     recorder: ResultRecorder | None = None,
     window: IndexWindow | None = None,
+    save_crops: Path | None = None,
 ) -> BagRunSummary:
     """Run the detector over a bag (``lcfusion detect-bag``): build the parts, then run them.
 
@@ -386,6 +397,8 @@ def detect_bag(
         recorder: replaces the MCAP file of ``options.mcap_path`` (a fake in tests).
         window: process only these candidates (:class:`~lcfusion.app.bag_run.IndexWindow`,
             one window of a long bag); ``None`` for the whole bag.
+        save_crops: write each detection's chosen crop and sidecar there (``--save-crops``,
+            :mod:`lcfusion.adapters.formats.crop_harvest`).
 
     Raises:
         BagError: an unreadable bag, no LaserScan topic, images without camera_info.
@@ -412,6 +425,7 @@ def detect_bag(
         bag_run.check_out_dir(out, options.resume)
         if recorder is None:
             recorder = _mcap_writer(options.mcap_path)
+        recorder = _with_crops(recorder, save_crops)
         with _closed_on_error(recorder):
             settings = run_settings(options, config, window)
             claim_out_dir(
@@ -759,6 +773,7 @@ def run_demo(
     options: DemoOptions,
     classifier: Classifier | None = None,
     on_frame: Callable[[UInt8Image], None] | None = None,
+    save_crops: Path | None = None,
 ) -> DemoResult:
     """Run a scenario's mission in the simulator, score it and write its report.
 
@@ -774,6 +789,8 @@ def run_demo(
         options: scenario, output folder, limits, recording.
         classifier: the classifier to use (default: ``options.model``).
         on_frame: called with every annotated camera frame (a live view).
+        save_crops: write each detection's chosen crop and sidecar there (``--save-crops``,
+            :mod:`lcfusion.adapters.formats.crop_harvest`).
 
     Raises:
         ScenarioError: the scenario is invalid.
@@ -814,7 +831,7 @@ def run_demo(
         camera = sim.camera_model
         pipeline = build_pipeline(camera, sim.extrinsic, detector_config, classifier)
         mounts = _sensor_mounts(scenario, sim.extrinsic)
-        recorder = _mcap_writer(options.mcap_path, mounts)
+        recorder = _with_crops(_mcap_writer(options.mcap_path, mounts), save_crops)
         with _closed_on_error(recorder):
             if out is not None:
                 output_folder(out)
@@ -1130,8 +1147,12 @@ def evaluate_sim(
     options: EvalSimOptions,
     classifier: Classifier | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    save_crops: Path | None = None,
 ) -> EvalResult:
     """Run ``lcfusion eval sim``: scenes, presets, scoring and the report.
+
+    With ``save_crops`` (``--save-crops``, needs ``options.out_dir``) every preset's chosen
+    crops go to ``save_crops/<scene>/<preset>/`` (:mod:`lcfusion.adapters.formats.crop_harvest`).
 
     Builds the scene plans (generated, then the scenario files) and writes each scene's
     ``scenario.yaml``, then evaluates every scene as one task on ``options.workers`` workers
@@ -1167,6 +1188,8 @@ def evaluate_sim(
         raise ConfigError(f"--gallery must be >= 0, got {options.gallery_size}")
     if options.mcap and options.out_dir is None:
         raise ConfigError("--mcap needs an output folder (--out)")
+    if save_crops is not None and options.out_dir is None:
+        raise ConfigError("--save-crops needs an output folder (--out)")
     if options.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {options.workers}")
     presets = tuple(PresetSettings(name, config) for name, config in _preset_configs(options))
@@ -1179,7 +1202,9 @@ def evaluate_sim(
     match = MatchConfig()
     pool = worker_pool(  # without Ray (or its cluster), fail before --out is cleared too
         functools.partial(_eval_worker_presets, presets, classifier),
-        functools.partial(_eval_scene, scenes_dir, options.mcap, match, options.gallery_size),
+        functools.partial(
+            _eval_scene, scenes_dir, options.mcap, match, options.gallery_size, crops=save_crops
+        ),
         options.workers,
         options.ray_address,
     )
@@ -1232,6 +1257,7 @@ def _eval_scene(
     gallery_size: int,
     presets: tuple[Preset, ...],
     plan: tuple[str, str, Scenario, tuple[Pose2D, ...]],
+    crops: Path | None = None,
 ) -> SceneScore:
     """One evaluation task: the scene of ``plan`` rendered, scored by every preset and, with
     ``scenes_dir``, written into ``scenes_dir/<scene>/`` (with ``mcap``, the ``.mcap`` too)."""
@@ -1241,7 +1267,7 @@ def _eval_scene(
     name, kind, scenario, poses = plan
     recorder_for = None
     if scenes_dir is not None:
-        recorder_for = functools.partial(_eval_scene_files, scenes_dir, mcap)
+        recorder_for = functools.partial(_eval_scene_files, scenes_dir, mcap, crops=crops)
     room = scenario.room
     scene = SceneFrames(
         name,
@@ -1267,12 +1293,33 @@ def _mot_accumulator() -> Callable[[], TrackingAccumulator] | None:
     return MotAccumulator
 
 
-def _eval_scene_files(scenes_dir: Path, mcap: bool, name: str) -> SceneRecorder:
-    """The files of the scene ``name``: its JSON Lines, and with ``mcap`` one MCAP per preset."""
+def _eval_scene_files(
+    scenes_dir: Path, mcap: bool, name: str, crops: Path | None = None
+) -> SceneRecorder:
+    """The files of the scene ``name``: its JSON Lines, with ``mcap`` one MCAP per preset,
+    with ``crops`` each preset's harvested crops in ``crops/<name>/<preset>/``."""
     from lcfusion.adapters.formats.eval_files import SceneFiles
 
     folder = scenes_dir / name
-    return SceneFiles(folder, functools.partial(_eval_mcap, folder) if mcap else None)
+    if not mcap and crops is None:
+        return SceneFiles(folder, None)
+    return SceneFiles(
+        folder,
+        functools.partial(
+            _eval_recorder, folder if mcap else None, None if crops is None else crops / name
+        ),
+    )
+
+
+def _eval_recorder(mcap_folder: Path | None, crops: Path | None, preset: str) -> ResultRecorder:
+    """A preset's recordings of a scene: its MCAP in ``mcap_folder`` and its crops in
+    ``crops/<preset>/``, each where given (at least one is)."""
+    recorder = _with_crops(
+        None if mcap_folder is None else _eval_mcap(mcap_folder, preset),
+        None if crops is None else crops / preset,
+    )
+    assert recorder is not None  # one of the two is given
+    return recorder
 
 
 def _eval_mcap(folder: Path, preset: str) -> ResultRecorder:

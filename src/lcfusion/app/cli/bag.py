@@ -106,6 +106,13 @@ def register(subparsers: Any) -> None:
         metavar="ADDR",
         help="join a Ray cluster: auto, HOST:PORT or ray://HOST:PORT (a batch, on its workers)",
     )
+    detect.add_argument(
+        "--save-crops",
+        type=Path,
+        metavar="DIR",
+        help="write each detection's chosen crop (PNG) and sidecar (JSON) there, by track "
+        "with --tracks (one bag, serially)",
+    )
     detect.add_argument("--json", action="store_true", help="print a JSON summary last")
     detect.add_argument("--quiet", action="store_true", help="no progress bar")
     detect.set_defaults(handler=detect_bag_command)
@@ -179,8 +186,14 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         and args.window is None
     )
     if not single or names_many(args.bag[0]):
+        if args.save_crops is not None:
+            raise ConfigError(
+                "--save-crops takes one bag run serially (not a batch, --workers or --window)"
+            )
         return _detect_bags(args, options, config)
-    summary = detect_bag(args.bag[0], options, config, progress=not args.quiet)
+    summary = detect_bag(
+        args.bag[0], options, config, progress=not args.quiet, save_crops=args.save_crops
+    )
     if args.json:
         print(json.dumps(summary.as_dict()))
         return 0 if summary.status == "complete" else 1

@@ -57,6 +57,12 @@ def register(subparsers: Any) -> None:
     _add_common(demo)
     demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     demo.add_argument(
+        "--save-crops",
+        type=Path,
+        metavar="DIR",
+        help="write each detection's chosen crop (PNG) and sidecar (JSON) there, by track",
+    )
+    demo.add_argument(
         "--headless",
         action="store_true",
         help="no live window (the default where no display or GUI backend exists)",
@@ -157,7 +163,7 @@ def demo_command(args: argparse.Namespace) -> int:
         resume=args.resume,
         tracks=not args.no_tracks,
     )
-    result = run_demo(options, on_frame=_live_view(args.headless))
+    result = run_demo(options, on_frame=_live_view(args.headless), save_crops=args.save_crops)
     _print_summary(result.report, result.passed, f"report in {args.out / 'report.md'}")
     return 0 if result.passed else 1
 

@@ -72,7 +72,17 @@ def register(subparsers: Any) -> None:
         metavar="YAML",
         help="a detector settings file as one more preset, named by its stem (repeatable)",
     )
-    sim.add_argument("--model", help="classifier for every preset whose settings name none")
+    sim.add_argument(
+        "--model",
+        help="classifier (name, .onnx file or model directory) for every preset whose "
+        "settings name none",
+    )
+    sim.add_argument(
+        "--save-crops",
+        type=Path,
+        metavar="DIR",
+        help="write each preset's chosen crops (PNG + JSON sidecar) to DIR/<scene>/<preset>/",
+    )
     sim.add_argument(
         "--objects",
         type=Path,
@@ -187,7 +197,9 @@ def eval_sim_command(args: argparse.Namespace) -> int:
         workers=args.workers,
         ray_address=args.ray_address,
     )
-    result = evaluate_sim(options, progress=_progress(args.quiet or args.json))
+    result = evaluate_sim(
+        options, progress=_progress(args.quiet or args.json), save_crops=args.save_crops
+    )
     if not (args.quiet or args.json):
         print(file=sys.stderr)
     headline = result.headline()
