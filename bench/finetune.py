@@ -8,7 +8,11 @@ directory, then times ``classify()`` of the base EfficientNet-Lite0 and of the f
 model on the same three crops, round-robin, same backend and threads.
 
     .venv/bin/python bench/finetune.py [--classes 5] [--per-class 50] [--held-out 20]
-        [--repeats 30] [--json]
+        [--repeats 30] [--keep-imagenet] [--json]
+
+With ``--keep-imagenet`` the model keeps the 1000 ImageNet classes, and the JSON also
+gives ``objects_top1_unchanged``: of the photos in ``../shared/data/objects`` (when present),
+how many get the same top-1 label from both models.
 
 Ends with one JSON line: seconds (the whole finetune command: feature export and feature
 extraction included), val_accuracy, held_out_accuracy (closed set: top-1 of the classes,
@@ -36,6 +40,9 @@ from lcfusion.adapters.classifiers.catalog import CACHE_ENV
 from lcfusion.adapters.formats.image import load_image_rgb
 from lcfusion.app.classify_images import classify_images
 
+#: The 36 photos of everyday objects (ImageNet classes) beside the checkout.
+OBJECTS = Path(__file__).resolve().parents[2] / "shared" / "data" / "objects"
+
 
 def accuracy(answers: list[str], truth: list[str]) -> float:
     """Fraction of answers equal to the truth."""
@@ -48,6 +55,7 @@ def main() -> int:
     parser.add_argument("--per-class", type=int, default=50)
     parser.add_argument("--held-out", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--keep-imagenet", action="store_true")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -59,7 +67,7 @@ def main() -> int:
         start = time.perf_counter()
         run = subprocess.run(
             [sys.executable, "-m", "lcfusion", "finetune", str(data), "--out", str(root / "m"),
-             "--json"],
+             "--json", *(["--keep-imagenet"] if args.keep_imagenet else [])],
             env=env, capture_output=True, text=True, check=True,
         )  # fmt: skip
         wall = time.perf_counter() - start
@@ -71,6 +79,12 @@ def main() -> int:
         closed = [r.top for r in classify_images(tuned, files, top_k=2)]
         closed_answers = [next(label for label, _ in top if label != "unknown") for top in closed]
         base = load_classifier("efficientnet_lite0", backend=tuned.backend)
+        objects = sorted(OBJECTS.glob("*.JPEG")) if OBJECTS.is_dir() else []
+        unchanged = None
+        if args.keep_imagenet and objects:
+            before = classify_images(base, objects, top_k=1)
+            after = classify_images(tuned, objects, top_k=1)
+            unchanged = sum(a.top[0][0] == b.top[0][0] for a, b in zip(after, before, strict=True))
         crops = [load_image_rgb(f) for f in files[:3]]
         times: dict[str, list[float]] = {"base": [], "finetuned": []}
         for classifier in (base, tuned):
@@ -95,6 +109,9 @@ def main() -> int:
         "classify_ms_base": round(base_ms, 2),
         "classify_ms_finetuned": round(tuned_ms, 2),
         "cost_ratio": round(tuned_ms / base_ms, 3),
+        "keep_imagenet": args.keep_imagenet,
+        "objects_top1_unchanged": unchanged,
+        "objects": len(objects),
         "load_average": [round(x, 2) for x in os.getloadavg()],
     }
     if not args.json:

@@ -4,8 +4,8 @@ torch and timm are imported only here (and in :mod:`.torch_models`, :mod:`.expor
 
 * :class:`Lite0Features` — the frozen network's last feature map (1280 × 7 × 7) averaged
   over a 2 × 2 grid: 5120 features that keep where in the crop a pattern sits, which a
-  printed marker's identity needs (global pooling alone gave 0.85–0.88 on held-out marker
-  views, the grid 0.96). The feature network is exported once to ONNX (cached beside the
+  printed marker's identity needs (global pooling alone misclassified clearly more
+  held-out marker views). The feature network is exported once to ONNX (cached beside the
   model exports, checked against torch) and runs through ONNX Runtime.
 * :func:`train_head` — a linear head on those features, full-batch Adam with weight decay.
   With ``base`` (the ImageNet head, kept frozen) the new classes are trained as extra outputs
