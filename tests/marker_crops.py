@@ -13,27 +13,12 @@ import cv2
 import numpy as np
 
 from lcfusion.adapters.formats.image import save_image_rgb
+from lcfusion.adapters.sim.marker_texture import CARDBOARD_RGB, marker_face
 from lcfusion.core.types import UInt8Image
 
 #: Box colours (RGB): cardboard, then painted boxes.
-CARDBOARD = (176, 132, 86)
+CARDBOARD = CARDBOARD_RGB
 PAINTED = ((60, 90, 170), (70, 140, 80), (190, 60, 50), (200, 190, 60))
-
-
-def marker_face(
-    marker_id: int, side_px: int = 120, face_rgb: tuple[int, int, int] = CARDBOARD
-) -> UInt8Image:
-    """A box face (RGB, ``face_rgb``) with marker ``marker_id`` printed in its middle."""
-    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
-    marker = cv2.aruco.generateImageMarker(dictionary, marker_id, side_px // 2)
-    face = np.empty((side_px, side_px, 3), dtype=np.uint8)
-    face[:] = face_rgb
-    margin = side_px // 4 - side_px // 16
-    paper = side_px // 2 + 2 * (side_px // 16)
-    face[margin : margin + paper, margin : margin + paper] = 245
-    start = side_px // 4
-    face[start : start + side_px // 2, start : start + side_px // 2] = marker[:, :, None]
-    return face
 
 
 def marker_crop(

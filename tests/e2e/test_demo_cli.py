@@ -142,7 +142,12 @@ def test_a_bad_scenario_is_a_one_line_error_naming_the_field(
 
 def test_demo_list_prints_the_bundled_scenarios(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["demo", "--list"]) == 0
-    assert capsys.readouterr().out.split() == ["cluttered_room", "corridor", "thesis_lab"]
+    assert capsys.readouterr().out.split() == [
+        "aruco_box",
+        "cluttered_room",
+        "corridor",
+        "thesis_lab",
+    ]
 
 
 def test_without_a_display_the_demo_falls_back_to_headless(

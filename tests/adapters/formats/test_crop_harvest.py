@@ -14,6 +14,7 @@ from tests.fakes import detection_at
 from lcfusion.adapters.formats.crop_harvest import CropHarvester, crop_group
 from lcfusion.adapters.formats.image import load_image_rgb
 from lcfusion.core.frames import FrameRecord, FrameResult, SensorFrame
+from lcfusion.core.tracking import Track
 from lcfusion.core.types import BoxProposal
 from lcfusion.errors import FormatError
 
@@ -54,6 +55,16 @@ def test_each_detection_becomes_its_crop_and_sidecar_grouped_by_track(tmp_path: 
     other = tmp_path / "crops" / "label-Egyptian_cat" / "000003_01.png"
     np.testing.assert_array_equal(load_image_rgb(other), image[0:16, 0:8])
     assert json.loads(other.with_suffix(".json").read_text())["track_id"] is None
+
+
+def test_a_tracked_crop_carries_its_tracks_position(tmp_path: Path) -> None:
+    track = Track(7, (2.0, -0.3), (0.0, 0.0), "odom", 4, 4, 0, 0, "carton", 1.0)
+    detection = replace(detection_at("carton", 1.0, 1.0), box=BoxProposal(0, 0, 4, 4), track_id=7)
+    record = FrameRecord(FrameResult(1.0, detections=(detection,)), 0, tracks=(track,))
+    CropHarvester(tmp_path).write(SensorFrame(1.0, scene_scan(1.0), frame_image()), record, None)
+    sidecar = json.loads((tmp_path / "track-0007" / "000000_00.json").read_text())
+    assert sidecar["track_position_m"] == [2.0, -0.3]
+    assert sidecar["track_frame"] == "odom"
 
 
 def test_frames_without_an_image_or_a_record_index_are_handled(tmp_path: Path) -> None:

@@ -13,7 +13,9 @@ merging folders into ``DATA_DIR/<class>/``), else one per current label. The sid
 ``stamp_s`` (the scan's), ``image_stamp_s``, ``frame`` (the record's index), ``detection``,
 ``cluster`` (its id within the scan), ``track_id``, ``distance_m``, ``bearing_rad`` (laser
 frame), ``label``, ``score``, ``probability`` and ``box_px`` ([x0, y0, x1, y1], exclusive
-ends). ``lcfusion finetune`` and ``lcfusion classify`` skip the ``.json`` files.
+ends), and for a tracked detection ``track_position_m`` ([x, y], metres) in ``track_frame``
+(the odometry frame where the run knows the pose). ``lcfusion finetune`` and
+``lcfusion classify`` skip the ``.json`` files.
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ class CropHarvester:
         image = frame.image
         if image is None:
             return
+        tracks = {t.id: t for t in record.tracks or () if t.id is not None}
         for n, detection in enumerate(record.result.detections):
             box = detection.box
             crop = image[box.y0 : box.y1, box.x0 : box.x1]
@@ -75,7 +78,7 @@ class CropHarvester:
                 continue
             stem = self._folder / crop_group(detection) / f"{index:06d}_{n:02d}"
             save_image_rgb(crop, stem.with_suffix(".png"))
-            sidecar = {
+            sidecar: dict[str, object] = {
                 "stamp_s": record.result.stamp_s,
                 "image_stamp_s": record.image_stamp_s,
                 "frame": index,
@@ -89,6 +92,10 @@ class CropHarvester:
                 "probability": detection.probability,
                 "box_px": box.as_xyxy(),
             }
+            track = None if detection.track_id is None else tracks.get(detection.track_id)
+            if track is not None:
+                sidecar["track_position_m"] = list(track.position_m)
+                sidecar["track_frame"] = track.frame
             stem.with_suffix(".json").write_text(json.dumps(sidecar) + "\n", encoding="utf-8")
             self.written += 1
 
