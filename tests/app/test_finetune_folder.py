@@ -77,6 +77,11 @@ def test_settings_out_of_range_are_refused_before_any_work(
 def test_an_output_that_is_a_file_is_refused(tmp_path: Path) -> None:
     (tmp_path / "model").write_text("x")
     with pytest.raises(ConfigError, match="exists and is not a folder"):
+        finetune(tmp_path / "data", tmp_path / "model", fail_tools)
+
+
+def test_an_output_inside_the_training_folder_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="lies inside the training folder"):
         finetune(tmp_path, tmp_path / "model", fail_tools)
 
 

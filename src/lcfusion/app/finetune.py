@@ -223,7 +223,7 @@ def _augmentations(digest: str, count: int, seed: int) -> list[Augmentation]:
     return [IDENTITY, *(sample_augmentation(rng) for _ in range(count))]
 
 
-def _check_settings(settings: FinetuneSettings, out: Path) -> None:
+def _check_settings(settings: FinetuneSettings, out: Path, data_dir: Path) -> None:
     if settings.epochs < 1:
         raise ConfigError(f"--epochs must be >= 1, got {settings.epochs}")
     if not 0.0 < settings.val_fraction < 1.0:
@@ -232,6 +232,11 @@ def _check_settings(settings: FinetuneSettings, out: Path) -> None:
         raise ConfigError(f"augmentations must be >= 0, got {settings.augmentations}")
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out} exists and is not a folder")
+    if out.resolve().is_relative_to(data_dir.resolve()):
+        raise ConfigError(
+            f"--out {out} lies inside the training folder {data_dir}: its files would be "
+            "taken for a class next time"
+        )
 
 
 def finetune(
@@ -249,12 +254,12 @@ def finetune(
     Raises:
         DatasetError: an unusable training folder (see :func:`read_image_folder`).
         ImageError: an unreadable image (named).
-        ConfigError: a setting out of range, or ``out`` an existing file.
+        ConfigError: a setting out of range, ``out`` an existing file or inside ``data_dir``.
         ClassifierError: torch or the weights are missing, or the export disagrees with torch.
     """
     settings = settings if settings is not None else FinetuneSettings()
     start = time.perf_counter()
-    _check_settings(settings, out)
+    _check_settings(settings, out, data_dir)
     folder = read_image_folder(data_dir, min_classes=1 if settings.keep_imagenet else 2)
     images = [load_image_rgb(path) for path in folder.files]
     labels = np.asarray(folder.labels, dtype=np.int64)
