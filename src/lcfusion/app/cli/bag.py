@@ -51,7 +51,9 @@ def register(subparsers: Any) -> None:
     detect.add_argument("--all", action="store_true", help="recognise every cluster in view")
     detect.add_argument("--config", type=Path, help="detector settings YAML (see docs)")
     detect.add_argument(
-        "--model", help="efficientnet_lite0 (default), resnet18 or a .onnx (overrides --config)"
+        "--model",
+        help="efficientnet_lite0 (default), resnet18, a .onnx or a model directory "
+        "(overrides --config)",
     )
     detect.add_argument("--device", choices=("auto", "cpu", "cuda"))
     detect.add_argument("--no-camera", action="store_true", help="localisation only")
@@ -103,6 +105,13 @@ def register(subparsers: Any) -> None:
         "--ray-address",
         metavar="ADDR",
         help="join a Ray cluster: auto, HOST:PORT or ray://HOST:PORT (a batch, on its workers)",
+    )
+    detect.add_argument(
+        "--save-crops",
+        type=Path,
+        metavar="DIR",
+        help="write each detection's chosen crop (PNG) and sidecar (JSON) there, by track "
+        "with --tracks (one bag, serially)",
     )
     detect.add_argument("--json", action="store_true", help="print a JSON summary last")
     detect.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -177,8 +186,14 @@ def detect_bag_command(args: argparse.Namespace) -> int:
         and args.window is None
     )
     if not single or names_many(args.bag[0]):
+        if args.save_crops is not None:
+            raise ConfigError(
+                "--save-crops takes one bag run serially (not a batch, --workers or --window)"
+            )
         return _detect_bags(args, options, config)
-    summary = detect_bag(args.bag[0], options, config, progress=not args.quiet)
+    summary = detect_bag(
+        args.bag[0], options, config, progress=not args.quiet, save_crops=args.save_crops
+    )
     if args.json:
         print(json.dumps(summary.as_dict()))
         return 0 if summary.status == "complete" else 1

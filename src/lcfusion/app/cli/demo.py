@@ -30,7 +30,9 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         "--seconds", type=float, help="sim-time limit, replacing the scenario's time_limit_s"
     )
     parser.add_argument(
-        "--model", default="efficientnet_lite0", help="classifier name or .onnx file"
+        "--model",
+        default="efficientnet_lite0",
+        help="classifier name, .onnx file or model directory (lcfusion finetune)",
     )
     parser.add_argument("--threads", type=int, default=1, help="classifier threads (1)")
     parser.add_argument(
@@ -54,6 +56,12 @@ def register(subparsers: Any) -> None:
     )
     _add_common(demo)
     demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    demo.add_argument(
+        "--save-crops",
+        type=Path,
+        metavar="DIR",
+        help="write each detection's chosen crop (PNG) and sidecar (JSON) there, by track",
+    )
     demo.add_argument(
         "--headless",
         action="store_true",
@@ -155,7 +163,7 @@ def demo_command(args: argparse.Namespace) -> int:
         resume=args.resume,
         tracks=not args.no_tracks,
     )
-    result = run_demo(options, on_frame=_live_view(args.headless))
+    result = run_demo(options, on_frame=_live_view(args.headless), save_crops=args.save_crops)
     _print_summary(result.report, result.passed, f"report in {args.out / 'report.md'}")
     return 0 if result.passed else 1
 
