@@ -339,10 +339,7 @@ class MapPlanner:
         inside = fraction <= 1.0
         xs = pose.x_m + fraction * dx[:, None]
         ys = pose.y_m + fraction * dy[:, None]
-        rows, cols = grid.shape
-        col = np.floor((xs - grid.origin_xy[0]) / res).astype(np.int64)
-        row = np.floor((ys - grid.origin_xy[1]) / res).astype(np.int64)
-        on = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+        row, col, on = grid.cells_of(xs, ys)
         clearance = np.full(xs.shape, np.inf)
         clearance[on] = grid.clearance_m()[row[on], col[on]]
         blocked = inside & (clearance < self.lethal_m)

@@ -221,7 +221,7 @@ class OccupancyGrid:
         hit = valid & (ranges <= cfg.hit_range_m)
         hx = ox + ranges[hit] * cos_h[hit]
         hy = oy + ranges[hit] * sin_h[hit]
-        hit_flat = self._flat_cells(hx, hy, rows, cols)
+        hit_flat = self._flat_cells(hx, hy)
 
         flat = self.log_odds.reshape(-1)
         free = cleared.reshape(-1).astype(bool)
@@ -248,9 +248,15 @@ class OccupancyGrid:
                 self._clearance = np.asarray(distance, dtype=np.float64) * self.resolution_m
         return self._clearance
 
-    def _flat_cells(self, x_m: FloatArray, y_m: FloatArray, rows: int, cols: int) -> IntArray:
+    def cells_of(self, x_m: FloatArray, y_m: FloatArray) -> tuple[IntArray, IntArray, BoolArray]:
+        """(rows, cols, on-grid) of the cells holding world points (any equal shapes)."""
         res = self.resolution_m
+        rows, cols = self.shape
         col = np.floor((x_m - self.origin_xy[0]) / res).astype(np.int64)
         row = np.floor((y_m - self.origin_xy[1]) / res).astype(np.int64)
         on = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
-        return np.asarray(row[on] * cols + col[on], dtype=np.int64)
+        return row, col, np.asarray(on)
+
+    def _flat_cells(self, x_m: FloatArray, y_m: FloatArray) -> IntArray:
+        row, col, on = self.cells_of(x_m, y_m)
+        return np.asarray(row[on] * self.shape[1] + col[on], dtype=np.int64)
