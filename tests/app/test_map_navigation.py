@@ -5,11 +5,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim, LaserSpec, OdometryDrift, World2D
+from lcfusion.adapters.sim.scenario import load_scenario
+from lcfusion.app.demo.run import mission_config_for
 from lcfusion.app.mission import MissionConfig, run_mission
 from lcfusion.core.navigation import ControllerConfig, Mode, NavigationController
 from lcfusion.core.types import Pose2D, Twist
+from lcfusion.errors import NavigationError
 
 LASER = LaserSpec(fov_deg=270.0, resolution_deg=1.0, range_max_m=8.0)
 # A U-shaped dead end facing the robot, the goal behind its closed end: the field's pull goes
@@ -117,3 +121,24 @@ def test_dropped_beams_are_invalid_and_their_share_is_as_configured() -> None:
     assert 0.01 < float(np.mean(dropped)) < 0.03
     clean = Kinematic2DSim(wall, robot_radius_m=0.25, laser=LASER).scan().ranges_m
     assert not np.isnan(clean).any()
+
+
+def test_controllers_by_name_are_the_three_presets_and_others_are_refused() -> None:
+    assert ControllerConfig.preset("lcfusion") == ControllerConfig()
+    assert ControllerConfig.preset("lcfusion-reactive") == ControllerConfig.reactive()
+    assert ControllerConfig.preset("thesis") == ControllerConfig.thesis()
+    assert not ControllerConfig.reactive().planner.enabled
+    with pytest.raises(NavigationError, match="unknown controller 'dwa'"):
+        ControllerConfig.preset("dwa")
+
+
+def test_a_simulator_mission_drives_the_controller_its_scenario_names() -> None:
+    scenario = load_scenario("thesis_lab")
+    assert scenario.mission.controller == "lcfusion-reactive"
+    assert not mission_config_for(scenario).controller.planner.enabled
+    planned = scenario.model_copy(
+        update={"mission": scenario.mission.model_copy(update={"controller": "lcfusion"})}
+    )
+    config = mission_config_for(planned).controller
+    assert config.planner.enabled
+    assert config.control_period_s == pytest.approx(1.0 / scenario.laser.rate_hz)

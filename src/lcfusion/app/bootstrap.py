@@ -825,6 +825,9 @@ def run_demo(
 
     wall_start = time.perf_counter()
     scenario = load_scenario(options.scenario)
+    if options.controller is not None:
+        mission = scenario.mission.model_copy(update={"controller": options.controller})
+        scenario = scenario.model_copy(update={"mission": mission})
     if options.seconds is not None and not options.seconds > 0.0:
         raise ConfigError(f"--seconds must be positive, got {options.seconds}")
     mission_config = mission_config_for(scenario, options.seconds)

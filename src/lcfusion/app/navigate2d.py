@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
@@ -67,12 +66,7 @@ def run_navigate_2d(
     """
     world = world2d_map(sim.world)
     start = sim.pose
-    presets: dict[str, Callable[[], ControllerConfig]] = {
-        "lcfusion": ControllerConfig,
-        "lcfusion-reactive": ControllerConfig.reactive,
-        "thesis": ControllerConfig.thesis,
-    }
-    base = presets[controller]()
+    base = ControllerConfig.preset(controller)
     config = MissionConfig(
         goal=goal,
         controller=base.model_copy(

@@ -325,10 +325,15 @@ class MissionSpec(_Strict):
     long the robot waits at each (sim seconds); ``time_limit_s`` ends the run. A detection
     stops the robot when its voting score is at least ``min_score`` (cumulative voting sums
     the probabilities of the three boxes, so 1.0 is a mean of 1/3) and its range at most
-    ``max_detection_distance_m``.
+    ``max_detection_distance_m``. ``controller`` is the navigation controller
+    (:meth:`~lcfusion.core.navigation.ControllerConfig.preset`): the reactive field by default
+    here, because the map planner's paths keep clear of the boxes and, in the bundled
+    ``corridor`` and ``cluttered_room``, pass the objects of interest without a stop;
+    ``lcfusion`` drives on the map planner's subgoals.
     """
 
     goal: GoalSpec
+    controller: Literal["lcfusion", "lcfusion-reactive", "thesis"] = "lcfusion-reactive"
     interest_labels: tuple[str, ...] | None = None
     dwell_s: NonNegative = 10.0
     time_limit_s: Positive = 120.0

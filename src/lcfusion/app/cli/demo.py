@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from lcfusion.core.navigation.controller import CONTROLLERS
 from lcfusion.core.types import UInt8Image
 
 __all__ = ["demo_command", "record_sim_command", "register"]
@@ -41,6 +42,12 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         help="run the detector on a worker thread (its detections arrive one frame late)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        help="navigation controller, replacing the scenario's mission.controller "
+        "(bundled scenarios: lcfusion-reactive; lcfusion plans on a map)",
+    )
 
 
 def register(subparsers: Any) -> None:
@@ -162,6 +169,7 @@ def demo_command(args: argparse.Namespace) -> int:
         parallel=args.parallel,
         resume=args.resume,
         tracks=not args.no_tracks,
+        controller=args.controller,
     )
     result = run_demo(options, on_frame=_live_view(args.headless), save_crops=args.save_crops)
     _print_summary(result.report, result.passed, f"report in {args.out / 'report.md'}")
@@ -187,6 +195,7 @@ def record_sim_command(args: argparse.Namespace) -> int:
         bag_format=args.format,
         progress=not args.quiet,
         parallel=args.parallel,
+        controller=args.controller,
     )
     result = run_demo(options)
     _print_summary(result.report, result.passed, f"bag {args.out}")

@@ -7,6 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from lcfusion.core.navigation.controller import CONTROLLERS
+
 __all__ = ["navigate_2d_command", "register"]
 
 
@@ -33,7 +35,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/navigate"), help="output folder")
     parser.add_argument(
         "--controller",
-        choices=("lcfusion", "lcfusion-reactive", "thesis"),
+        choices=CONTROLLERS,
         default="lcfusion",
         help="lcfusion: the map planner's subgoals for the potential field (default); "
         "lcfusion-reactive: the field alone; thesis: the thesis' 3-sector field",

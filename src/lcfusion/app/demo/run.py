@@ -91,6 +91,7 @@ class DemoOptions:
         tracks: track the clusters in the odometry frame (:mod:`lcfusion.app.tracking`):
             records carry the tracks and each detection its ``track_id``, and the mission
             stops once per track.
+        controller: replaces the scenario's ``mission.controller`` (``None``: keep it).
     """
 
     scenario: str | Path = DEFAULT_SCENARIO
@@ -106,6 +107,7 @@ class DemoOptions:
     parallel: bool = False
     resume: bool = False
     tracks: bool = True
+    controller: str | None = None
 
 
 def detector_config_for(scenario: Scenario, model: str = "efficientnet_lite0") -> DetectorConfig:
@@ -130,12 +132,14 @@ def mission_config_for(scenario: Scenario, seconds: float | None = None) -> Miss
     """
     goal = scenario.mission.goal
     spec = scenario.mission
-    controller = ControllerConfig(
-        control_period_s=1.0 / scenario.laser.rate_hz,
-        goal=GoalConfig(
-            xy_tolerance_m=goal.position_tolerance_m,
-            yaw_tolerance_rad=math.radians(goal.yaw_tolerance_deg),
-        ),
+    controller = ControllerConfig.preset(spec.controller).model_copy(
+        update={
+            "control_period_s": 1.0 / scenario.laser.rate_hz,
+            "goal": GoalConfig(
+                xy_tolerance_m=goal.position_tolerance_m,
+                yaw_tolerance_rad=math.radians(goal.yaw_tolerance_deg),
+            ),
+        }
     )
     interest = InterestConfig(
         labels=scenario.interest_labels,

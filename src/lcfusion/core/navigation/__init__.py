@@ -10,6 +10,7 @@ rest of ``lcfusion.core``.
 from __future__ import annotations
 
 from lcfusion.core.navigation.controller import (
+    CONTROLLERS,
     ControllerConfig,
     ControlOutput,
     EscapeConfig,
@@ -53,6 +54,7 @@ from lcfusion.core.navigation.potential import (
 from lcfusion.core.navigation.trajectory import TrajectorySample, trajectory_arrays
 
 __all__ = [
+    "CONTROLLERS",
     "ControlOutput",
     "ControllerConfig",
     "DiffDriveLimits",

@@ -34,6 +34,7 @@ is longer than most.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -66,6 +67,7 @@ from lcfusion.core.types import FloatArray, LaserScan, Pose2D, Twist
 from lcfusion.errors import NavigationError
 
 __all__ = [
+    "CONTROLLERS",
     "ControlOutput",
     "ControllerConfig",
     "EscapeConfig",
@@ -81,6 +83,8 @@ __all__ = [
 ]
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid")
+#: The controllers' names, for :meth:`ControllerConfig.preset` and the command lines.
+CONTROLLERS = ("lcfusion", "lcfusion-reactive", "thesis")
 
 
 class Mode(str, Enum):
@@ -289,6 +293,23 @@ class ControllerConfig(BaseModel):
     planner: PlannerConfig = PlannerConfig()
     limits: DiffDriveLimits = DiffDriveLimits()
     control_period_s: float = Field(default=0.1, gt=0.0)
+
+    @classmethod
+    def preset(cls, name: str) -> ControllerConfig:
+        """A controller by its name: ``"lcfusion"`` (the default), ``"lcfusion-reactive"``
+        (:meth:`reactive`) or ``"thesis"`` (:meth:`thesis`).
+
+        Raises:
+            NavigationError: for another name.
+        """
+        presets: dict[str, Callable[[], ControllerConfig]] = {
+            "lcfusion": cls,
+            "lcfusion-reactive": cls.reactive,
+            "thesis": cls.thesis,
+        }
+        if name not in presets:
+            raise NavigationError(f"unknown controller '{name}', expected one of {CONTROLLERS}")
+        return presets[name]()
 
     @classmethod
     def reactive(cls, limits: DiffDriveLimits | None = None) -> ControllerConfig:
