@@ -21,6 +21,7 @@ from lcfusion.app.mission import InterestConfig
 from lcfusion.app.ros_node import LivePorts, run_detect, run_navigate
 from lcfusion.app.tracking import FrameTracker
 from lcfusion.core.frames import FrameResult, SensorFrame
+from lcfusion.core.navigation import ControllerConfig
 from lcfusion.core.ports import FrameDetector
 from lcfusion.core.sync import SyncReport
 from lcfusion.core.tracking import MultiObjectTracker, TrackerConfig
@@ -310,8 +311,12 @@ def test_navigate_detects_each_riding_pair_once_stops_and_ends_at_zero(tmp_path:
     source = _SyncedSource(_scan_frames(40, pair_every=4), clock)
     sink, base = FakeAnnotatedSink(wants=False), FakeBase()
     ports, _ = _ports(source, sink, FakeDetectors())
+    # the fake scan is a wall 8 m all round, which closes the map planner's way to the goal:
+    # this test is about the riding pairs, so it drives the reactive field
     navigation = NavigationSettings(
-        interest=InterestConfig(labels=("espresso",), dwell_s=0.5), out_dir=str(tmp_path)
+        interest=InterestConfig(labels=("espresso",), dwell_s=0.5),
+        out_dir=str(tmp_path),
+        controller=ControllerConfig.reactive(),
     )
     result = run_navigate(ports, base, clock, navigation, Pose2D(20.0, 0.0, 0.0))
     assert result.end_reason == "source_ended"
