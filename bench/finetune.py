@@ -33,12 +33,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tests.marker_crops import write_marker_folder
 
-from lcfusion.adapters.classifiers import load_classifier
-from lcfusion.adapters.classifiers.catalog import CACHE_ENV
-from lcfusion.adapters.formats.image import load_image_rgb
-from lcfusion.app.classify_images import classify_images
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # for tests.marker_crops, the crops the test suite uses too
+
+from tests.marker_crops import write_marker_folder  # noqa: E402
+
+from lcfusion.adapters.classifiers import load_classifier  # noqa: E402
+from lcfusion.adapters.classifiers.catalog import CACHE_ENV  # noqa: E402
+from lcfusion.adapters.formats.image import load_image_rgb  # noqa: E402
+from lcfusion.app.classify_images import classify_images  # noqa: E402
 
 #: The 36 photos of everyday objects (ImageNet classes) beside the checkout.
 OBJECTS = Path(__file__).resolve().parents[2] / "shared" / "data" / "objects"
