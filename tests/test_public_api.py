@@ -12,7 +12,8 @@ def test_import_lcfusion_loads_no_heavy_framework() -> None:
     code = (
         "import sys, lcfusion; "
         "print(sorted(m for m in ('torch', 'onnxruntime', 'openvino', 'rospy', 'mujoco', 'timm',"
-        " 'numba', 'sklearn', 'ray', 'mcap') if m in sys.modules))"
+        " 'numba', 'sklearn', 'ray', 'mcap', 'scipy.sparse.csgraph', 'scipy.ndimage')"
+        " if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

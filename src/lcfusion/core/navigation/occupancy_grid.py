@@ -25,7 +25,6 @@ import math
 import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy import ndimage
 
 from lcfusion.core.types import BoolArray, FloatArray, IntArray, LaserScan, Pose2D
 from lcfusion.errors import NavigationError
@@ -240,6 +239,9 @@ class OccupancyGrid:
         ``inf`` everywhere while nothing is occupied; 0 at occupied cells.
         """
         if self._clearance is None:
+            # imported here, as the planner's graphs are: see planner.plan_path
+            from scipy import ndimage
+
             occupied = self.occupied
             if not occupied.any():
                 self._clearance = np.full(self.shape, np.inf)

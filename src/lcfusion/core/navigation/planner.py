@@ -18,8 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from lcfusion.core.types import FloatArray, IntArray
 
@@ -69,6 +67,11 @@ def plan_path(
     Returns:
         (K, 2) cells from start to goal, or ``None`` when the goal cannot be reached.
     """
+    # SciPy's sparse graphs are imported here, not with the module: ``import lcfusion`` reaches
+    # this module through the controller, and they would add ≈ 30 MiB to every process
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
     rows, cols = costs.shape
     if not (0 <= goal[0] < rows and 0 <= goal[1] < cols):
         return None
