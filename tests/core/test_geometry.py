@@ -182,3 +182,11 @@ def test_real_lenses_lie_inside_the_corner_scale_range_and_a_typo_outside() -> N
     for distortion in ([-0.3, 0.1, 0, 0, 0], [0.11418155, 0.19343114, -0.0027, 0.0037, -1.0954]):
         assert low <= corner_distortion_scale(_camera_with(distortion)) <= high
     assert corner_distortion_scale(_camera_with([50, 0, 0, 0, 0])) > high
+
+
+def test_arc_lengths_accumulate_the_polyline_from_its_first_point() -> None:
+    from lcfusion.core.geometry import arc_lengths
+
+    path = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 6.0], [3.0, 6.0]])
+    np.testing.assert_allclose(arc_lengths(path), [0.0, 5.0, 7.0, 7.0])
+    assert arc_lengths(path[:1]).tolist() == [0.0]

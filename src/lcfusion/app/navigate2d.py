@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Literal
 
 from lcfusion.adapters.formats.folders import output_folder
 from lcfusion.adapters.render import plot_map, plot_mission
@@ -28,7 +27,7 @@ from lcfusion.app.mission import (
     write_trajectory_csv,
 )
 from lcfusion.core.frames import SensorFrame
-from lcfusion.core.navigation import ControllerConfig
+from lcfusion.core.navigation import ControllerConfig, ControllerName
 from lcfusion.core.ports import FrameDetector
 from lcfusion.core.types import Detection, Pose2D
 from lcfusion.core.world_map import MapMarker
@@ -44,7 +43,7 @@ def run_navigate_2d(
     sim: Kinematic2DSim,
     detector: FrameDetector,
     goal: tuple[float, float, float] = (5.0, 5.2, math.radians(15.0)),
-    controller: Literal["lcfusion", "lcfusion-reactive", "thesis"] = "lcfusion",
+    controller: ControllerName = "lcfusion",
     interest: InterestConfig | None = None,
     timeout_s: float = 300.0,
 ) -> MissionResult:

@@ -43,6 +43,7 @@ __all__ = [
     "CORNER_SCALE_RANGE",
     "MIN_DEPTH_M",
     "Projection",
+    "arc_lengths",
     "beam_table",
     "corner_distortion_scale",
     "distortion_valid_radius",
@@ -413,3 +414,10 @@ def project_points(
         return _project_optical(points_camera_m, camera)
     shift = np.array([camera.width_px - 2.0 * camera.cx, camera.height_px - 2.0 * camera.cy])
     return _project_optical(optical_from_thesis(points_camera_m), camera, shift)
+
+
+def arc_lengths(points_xy: FloatArray) -> FloatArray:
+    """(K,) distance along the planar polyline ``points_xy`` (K, 2) from its first point to
+    each, in the points' unit (0 for the first)."""
+    steps = np.hypot(*np.diff(np.asarray(points_xy, dtype=np.float64), axis=0).T)
+    return np.asarray(np.concatenate([[0.0], np.cumsum(steps)]), dtype=np.float64)

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from lcfusion.adapters.sim.kinematic2d import Kinematic2DSim, LaserSpec, OdometryDrift, World2D
-from lcfusion.core.navigation import ControllerConfig, DiffDriveLimits
+from lcfusion.core.geometry import arc_lengths
+from lcfusion.core.navigation import CONTROLLERS, ControllerConfig, DiffDriveLimits
 from lcfusion.core.types import FloatArray, Pose2D
 from lcfusion.errors import FormatError
 
@@ -132,8 +133,7 @@ class BarnWorlds:
         own difficulty metrics are not published; tighter worlds score higher.
         """
         path = self.reference_path(index)
-        seg = np.hypot(*np.diff(path, axis=0).T)
-        along = np.concatenate([[0.0], np.cumsum(seg)])
+        along = arc_lengths(path)
         s = np.arange(0.0, along[-1], 0.05)
         samples = np.column_stack(
             [np.interp(s, along, path[:, 0]), np.interp(s, along, path[:, 1])]
@@ -162,11 +162,8 @@ def barn_controllers(max_speed_mps: float = 1.0) -> dict[str, ControllerConfig]:
     ``lcfusion-reactive`` :meth:`ControllerConfig.reactive` (without it).
     """
     configs: dict[str, ControllerConfig] = {}
-    for name, base in (
-        ("thesis", ControllerConfig.thesis(limits=BARN_LIMITS, robot_radius_m=BARN_ROBOT_RADIUS_M)),
-        ("lcfusion", ControllerConfig(limits=BARN_LIMITS)),
-        ("lcfusion-reactive", ControllerConfig.reactive(limits=BARN_LIMITS)),
-    ):
+    for name in CONTROLLERS:
+        base = ControllerConfig.preset(name, BARN_LIMITS)
         configs[name] = base.model_copy(
             update={
                 "potential": base.potential.model_copy(

@@ -30,6 +30,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from lcfusion.core.navigation import ControllerName
 from lcfusion.core.types import FloatArray
 from lcfusion.errors import ScenarioError, describe_validation_error, describe_yaml_error
 
@@ -333,7 +334,7 @@ class MissionSpec(_Strict):
     """
 
     goal: GoalSpec
-    controller: Literal["lcfusion", "lcfusion-reactive", "thesis"] = "lcfusion-reactive"
+    controller: ControllerName = "lcfusion-reactive"
     interest_labels: tuple[str, ...] | None = None
     dwell_s: NonNegative = 10.0
     time_limit_s: Positive = 120.0

@@ -12,6 +12,7 @@ from __future__ import annotations
 from lcfusion.core.navigation.controller import (
     CONTROLLERS,
     ControllerConfig,
+    ControllerName,
     ControlOutput,
     EscapeConfig,
     GoalConfig,
@@ -57,6 +58,7 @@ __all__ = [
     "CONTROLLERS",
     "ControlOutput",
     "ControllerConfig",
+    "ControllerName",
     "DiffDriveLimits",
     "EscapeConfig",
     "GoalConfig",

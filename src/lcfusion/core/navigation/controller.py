@@ -37,6 +37,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Literal, get_args
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -70,6 +71,7 @@ __all__ = [
     "CONTROLLERS",
     "ControlOutput",
     "ControllerConfig",
+    "ControllerName",
     "EscapeConfig",
     "GoalConfig",
     "GuardConfig",
@@ -83,8 +85,10 @@ __all__ = [
 ]
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid")
-#: The controllers' names, for :meth:`ControllerConfig.preset` and the command lines.
-CONTROLLERS = ("lcfusion", "lcfusion-reactive", "thesis")
+#: A controller's name, for :meth:`ControllerConfig.preset`, settings and command lines.
+ControllerName = Literal["lcfusion", "lcfusion-reactive", "thesis"]
+#: Every controller's name.
+CONTROLLERS: tuple[ControllerName, ...] = get_args(ControllerName)
 
 
 class Mode(str, Enum):
@@ -295,21 +299,22 @@ class ControllerConfig(BaseModel):
     control_period_s: float = Field(default=0.1, gt=0.0)
 
     @classmethod
-    def preset(cls, name: str) -> ControllerConfig:
-        """A controller by its name: ``"lcfusion"`` (the default), ``"lcfusion-reactive"``
-        (:meth:`reactive`) or ``"thesis"`` (:meth:`thesis`).
+    def preset(cls, name: str, limits: DiffDriveLimits | None = None) -> ControllerConfig:
+        """A controller by its name, for a base's ``limits`` (default: a Pioneer 3-DX's):
+        ``"lcfusion"`` (the default), ``"lcfusion-reactive"`` (:meth:`reactive`) or
+        ``"thesis"`` (:meth:`thesis`).
 
         Raises:
             NavigationError: for another name.
         """
-        presets: dict[str, Callable[[], ControllerConfig]] = {
-            "lcfusion": cls,
+        presets: dict[str, Callable[[DiffDriveLimits | None], ControllerConfig]] = {
+            "lcfusion": lambda base: cls(limits=base if base is not None else DiffDriveLimits()),
             "lcfusion-reactive": cls.reactive,
             "thesis": cls.thesis,
         }
         if name not in presets:
             raise NavigationError(f"unknown controller '{name}', expected one of {CONTROLLERS}")
-        return presets[name]()
+        return presets[name](limits)
 
     @classmethod
     def reactive(cls, limits: DiffDriveLimits | None = None) -> ControllerConfig:
@@ -502,7 +507,7 @@ class NavigationController:
         goal = st.goal
         points, _, _ = scan_points_robot(scan, cfg.potential.laser_offset_x_m)
         ranges = np.hypot(points[:, 0], points[:, 1])
-        min_range = float(ranges.min()) if ranges.size else math.inf
+        min_range = _nearest(ranges)
         dx, dy = goal.x_m - pose.x_m, goal.y_m - pose.y_m
         distance = math.hypot(dx, dy)
         cos_t, sin_t = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
@@ -537,7 +542,7 @@ class NavigationController:
             if cfg.escape.enabled:
                 self._start_escape(now_s, points, goal_robot, distance)
         command, mode, force = self._command(
-            now_s, scan, pose, points, goal_robot, distance, min_range, narrow
+            now_s, scan, pose, points, ranges, goal_robot, distance, narrow
         )
         ramp = True
         if cfg.guard.enabled:
@@ -558,19 +563,19 @@ class NavigationController:
         scan: LaserScan,
         pose: Pose2D,
         points: FloatArray,
+        ranges: FloatArray,
         goal_robot: FloatArray,
         distance: float,
-        min_range: float,
         narrow: bool,
     ) -> tuple[Twist, Mode, FloatArray | None]:
         """The wanted command before the guard: escape, narrow passage, P-controller or field
-        (with the field's force, for the log)."""
+        (with the field's force, for the log). ``ranges`` are the ``points``' distances from
+        the robot's centre, metres."""
         if self._state.escaping and not self._leave_escape(now_s, points, goal_robot, distance):
-            ranges = np.hypot(points[:, 0], points[:, 1])
             return self._follow_boundary(points, ranges), Mode.ESCAPE, None
         if narrow:
             return self._follow_narrow(goal_robot, points, scan), Mode.NARROW, None
-        if self._use_p_control(min_range):
+        if self._use_p_control(_nearest(ranges)):
             return self._p_control(goal_robot, distance), Mode.P_CONTROL, None
         force = self._force(scan, goal_robot, points, pose)
         return force_to_twist(force, self.config.potential), Mode.POTENTIAL, force
@@ -851,6 +856,11 @@ class NavigationController:
         left_min = float(r[left].min()) if left.any() else math.inf
         right_min = float(r[~left].min()) if (~left).any() else math.inf
         return 1.0 if left_min >= right_min else -1.0
+
+
+def _nearest(ranges: FloatArray) -> float:
+    """The smallest of ``ranges``, metres; ``inf`` when there is none."""
+    return float(ranges.min()) if ranges.size else math.inf
 
 
 def _clip(value: float, bound: float) -> float:

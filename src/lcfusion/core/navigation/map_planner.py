@@ -43,6 +43,7 @@ from enum import Enum
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from lcfusion.core.geometry import arc_lengths
 from lcfusion.core.navigation.occupancy_grid import MapConfig, OccupancyGrid
 from lcfusion.core.navigation.planner import cell_costs, plan_path
 from lcfusion.core.types import BoolArray, FloatArray, IntArray, LaserScan, Pose2D
@@ -155,14 +156,16 @@ class MapPlanner:
         self._changed_since_plan = False
         self._no_path_since: float | None = None
         self._nearest = 0
-        self._squeezed = False
+        self._lethal_m = self._radius(config.lethal_padding_m)
 
     @property
     def lethal_m(self) -> float:
-        """The lethal radius of the current path, metres: the robot's radius plus the padding,
-        or plus the squeeze padding when only a squeezed path was found."""
-        padding = self.config.squeeze_padding_m if self._squeezed else self.config.lethal_padding_m
-        return max(0.0, self.robot_radius_m + padding)
+        """The lethal radius of the current path (of the last plan), metres: the robot's radius
+        plus the padding, or plus the squeeze padding when only a squeezed path was found."""
+        return self._lethal_m
+
+    def _radius(self, padding_m: float) -> float:
+        return max(0.0, self.robot_radius_m + padding_m)
 
     def reset(self, goal_xy: tuple[float, float], pose: Pose2D) -> None:
         """Start afresh for a new goal: a new grid around the robot and the goal, no path."""
@@ -214,7 +217,7 @@ class MapPlanner:
         if grid is not None and self.path_xy is not None and self._path_cells is not None:
             path = self.path_xy[self._nearest :]
             cells = self._path_cells[self._nearest :]
-            along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+            along = arc_lengths(path)
             start = self.robot_radius_m
             ahead = (along >= start) & (along <= start + self.config.block_length_m)
             if ahead.any():
@@ -267,12 +270,13 @@ class MapPlanner:
         grid = self.grid
         assert grid is not None
         grid.grow_to_include(*self._goal_xy)
-        cells = self._search(pose)
+        padded = self._radius(self.config.lethal_padding_m)
+        cells = self._search(pose, padded)
         if cells is None and grid.has_virtual:
             grid.clear_virtual()
-            cells = self._search(pose)
+            cells = self._search(pose, padded)
         if cells is None:
-            cells = self._search(pose, squeezed=True)
+            cells = self._search(pose, self._radius(self.config.squeeze_padding_m))
         self.plans += 1
         self._last_plan_s = now_s
         self._changed_since_plan = False
@@ -286,18 +290,19 @@ class MapPlanner:
         xy[-1] = self._goal_xy
         self.path_xy, self._path_cells = xy, cells
 
-    def _search(self, pose: Pose2D, squeezed: bool = False) -> IntArray | None:
+    def _search(self, pose: Pose2D, lethal_m: float) -> IntArray | None:
+        """A path at the lethal radius ``lethal_m``, which becomes the current one."""
         grid = self.grid
         assert grid is not None
         cfg = self.config
-        self._squeezed = squeezed
-        costs = cell_costs(grid.clearance_m(), self.lethal_m, cfg.inflation_m, cfg.cost_weight)
+        self._lethal_m = lethal_m
+        costs = cell_costs(grid.clearance_m(), lethal_m, cfg.inflation_m, cfg.cost_weight)
         return plan_path(
             costs,
             grid.cell_of(pose.x_m, pose.y_m),
             grid.cell_of(*self._goal_xy),
             grid.resolution_m,
-            start_radius_cells=math.ceil(self.lethal_m / grid.resolution_m),
+            start_radius_cells=math.ceil(lethal_m / grid.resolution_m),
         )
 
     def _subgoal(self, pose: Pose2D) -> tuple[tuple[float, float], float]:
@@ -311,7 +316,7 @@ class MapPlanner:
         gaps = np.hypot(window[:, 0] - pose.x_m, window[:, 1] - pose.y_m)
         self._nearest += int(np.argmin(gaps))
         ahead = path[self._nearest :]
-        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ahead, axis=0).T))])
+        along = arc_lengths(ahead)
         remaining = float(along[-1]) + float(gaps.min())
         cfg = self.config
         within = int(np.searchsorted(along, cfg.lookahead_m, side="right"))

@@ -137,11 +137,8 @@ class OccupancyGrid:
 
     def cell_of(self, x_m: float, y_m: float) -> tuple[int, int]:
         """(row, col) of the cell holding the world point (possibly off the grid)."""
-        res = self.resolution_m
-        return (
-            math.floor((y_m - self.origin_xy[1]) / res),
-            math.floor((x_m - self.origin_xy[0]) / res),
-        )
+        row, col, _ = self.cells_of(np.array([x_m]), np.array([y_m]))
+        return int(row[0]), int(col[0])
 
     def cell_centres(self, cells: IntArray) -> FloatArray:
         """World (x, y) of the centres of ``cells`` (K, 2) given as (row, col), metres."""
