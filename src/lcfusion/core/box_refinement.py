@@ -112,6 +112,16 @@ def _row_minima(v: FloatArray) -> FloatArray:
     return minima
 
 
+def _row_medians(v: FloatArray) -> FloatArray:
+    """Each row's median of its finite values (every row has one): ``np.nanmedian(v, axis=1)``
+    without its masked-array path, which cost a third of a refined box."""
+    ordered = np.sort(v, axis=1)  # NaN last
+    count = np.isfinite(v).sum(axis=1)
+    rows = np.arange(v.shape[0])
+    medians: FloatArray = 0.5 * (ordered[rows, (count - 1) // 2] + ordered[rows, count // 2])
+    return medians
+
+
 def _lifted_pixels(
     points_laser_m: FloatArray, heights_m: FloatArray, extrinsic: Extrinsic, camera: CameraModel
 ) -> tuple[FloatArray, FloatArray]:
@@ -163,7 +173,7 @@ def _edge_top(
     usable = share >= 0.5
     if not np.any(usable):
         return None
-    scores[usable] = np.nanmedian(values[usable], axis=1)
+    scores[usable] = _row_medians(values[usable])
     best = float(scores.max())
     if best <= 0.0:
         return None
@@ -204,9 +214,14 @@ def _contrast_top(
     if not samples or span.shape[0] < 2 or span.shape[1] == 0:
         return None
     background = np.concatenate(samples, axis=1).astype(np.float32)
-    difference = span[:, :, None, :] - background[:, None, :, :]
-    distance2 = np.einsum("rcsk,rcsk->rcs", difference, difference)
-    unlike = np.mean(distance2.min(axis=2) > config.colour_threshold**2, axis=1)
+    # Per row, |a − b|² = |a|² + (|b|² − 2 a·b), the bracket minimised over the samples b
+    # (one batched product, samples × columns): exact, for the colours are integers and
+    # every term stays below 2²⁴.
+    products = np.matmul(background, span.transpose(0, 2, 1))
+    products *= -2.0
+    products += np.einsum("rsk,rsk->rs", background, background)[:, :, None]
+    nearest2 = products.min(axis=1) + np.einsum("rck,rck->rc", span, span)
+    unlike = np.mean(nearest2 > config.colour_threshold**2, axis=1)
     n = unlike.size
     total = np.concatenate([[0.0], np.cumsum(unlike)])
     total2 = np.concatenate([[0.0], np.cumsum(unlike * unlike)])
