@@ -12,8 +12,10 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -114,10 +116,7 @@ def build_classifier(config: ModelConfig | None = None) -> Classifier:
         SimulationError: int8's first build needs the simulator, and MuJoCo is unavailable.
     """
     config = config if config is not None else ModelConfig()
-    if config.precision == "int8" and config.name in BUILTIN_MODELS:
-        from lcfusion.app.int8_model import ensure_int8_model
-
-        ensure_int8_model(config)  # built once, from the f32 export (about a minute)
+    _prepare_model(config)
     return load_classifier(
         config.name,
         device=config.device,
@@ -127,6 +126,37 @@ def build_classifier(config: ModelConfig | None = None) -> Classifier:
         weights=config.weights,
         preprocessing=model_preprocessing(config),
     )
+
+
+def build_classifier_in_background(config: ModelConfig | None = None) -> Future[Classifier]:
+    """:func:`build_classifier` with the loading on a thread of its own, for start-ups that
+    have other work to do meanwhile (the demo starts the simulator).
+
+    OpenVINO and ONNX Runtime read and compile the network outside the GIL, so on a
+    multi-core CPU the two overlap. An int8 model's first build (it renders the simulator's
+    missions for its calibration crops) happens before this returns, in the caller's thread.
+    The future's ``result()`` is the classifier or raises what :func:`build_classifier` raises.
+    """
+    config = config if config is not None else ModelConfig()
+    _prepare_model(config)  # so that the thread's build finds it built
+    future: Future[Classifier] = Future()
+
+    def load() -> None:
+        try:
+            future.set_result(build_classifier(config))
+        except BaseException as error:  # handed to the caller by future.result()
+            future.set_exception(error)
+
+    threading.Thread(target=load, name="lcfusion-classifier", daemon=True).start()
+    return future
+
+
+def _prepare_model(config: ModelConfig) -> None:
+    """Build what the model needs on disk before it can be loaded (int8's quantised copy)."""
+    if config.precision == "int8" and config.name in BUILTIN_MODELS:
+        from lcfusion.app.int8_model import ensure_int8_model
+
+        ensure_int8_model(config)  # built once, from the f32 export (about a minute)
 
 
 def finetune_tools(cache: Path | None = None) -> FinetuneTools:
@@ -832,11 +862,17 @@ def run_demo(
         raise ConfigError(f"--seconds must be positive, got {options.seconds}")
     mission_config = mission_config_for(scenario, options.seconds)
     detector_config = detector_config_for(scenario, options.model)
-    if classifier is None:
-        model = detector_config.model.model_copy(update={"threads": options.threads})
-        classifier = build_classifier(model)
+    pending = (
+        build_classifier_in_background(
+            detector_config.model.model_copy(update={"threads": options.threads})
+        )
+        if classifier is None
+        else None
+    )
     out = options.out_dir
     with MujocoSimulator(scenario, duration_s=mission_config.timeout_s + 1.0) as sim:
+        if pending is not None:
+            classifier = pending.result()
         camera = sim.camera_model
         pipeline = build_pipeline(camera, sim.extrinsic, detector_config, classifier)
         mounts = _sensor_mounts(scenario, sim.extrinsic)
