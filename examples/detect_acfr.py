@@ -1,6 +1,6 @@
 """Run the detector on the real ACFR camera + 2D-lidar captures in ../shared/data.
 
-Run: ``python examples/detect_acfr.py [--out out/examples/acfr] [--all] [--refined]
+Run: ``python examples/detect_acfr.py [--out out/examples/acfr] [--all] [--voted]
 [--extrinsic FILE]``.
 
 The five captures of ``laser_camera/acfr_rpg_camera_2d_lidar`` (640×480 PNG + 360° PCD scan,
@@ -79,7 +79,9 @@ def main() -> None:
     parser.add_argument("--extrinsic", type=Path, help="a calibrated extrinsic YAML")
     parser.add_argument("--model", default="efficientnet_lite0")
     parser.add_argument(
-        "--refined", action="store_true", help="report refined boxes (proposals.mode: refined)"
+        "--voted",
+        action="store_true",
+        help="report the voted box of the three, not the refined one (proposals.mode: thesis)",
     )
     args = parser.parse_args()
     if not DATA.is_dir():
@@ -93,7 +95,7 @@ def main() -> None:
                 "selection": "all" if args.all else "closest",
                 "proposals": {
                     "laser_height_m": GUESSED_LASER_HEIGHT_M,
-                    "mode": "refined" if args.refined else "thesis",
+                    "mode": "thesis" if args.voted else "refined",
                 },
             },
         }

@@ -93,10 +93,14 @@ SCRIPTED = [
 ]
 
 
+#: The thesis' mode: the voted box is the reported one.
+VOTED = {"mode": "thesis"}
+
+
 def test_cumulative_voting_sums_over_boxes_and_picks_the_labels_best_box(
     two_posters: SyntheticScene,
 ) -> None:
-    result = pipeline(two_posters, FakeClassifier(SCRIPTED)).detect(
+    result = pipeline(two_posters, FakeClassifier(SCRIPTED), proposals=VOTED).detect(
         two_posters.scan, two_posters.image
     )
     (detection,) = result.detections
@@ -108,9 +112,9 @@ def test_cumulative_voting_sums_over_boxes_and_picks_the_labels_best_box(
 
 
 def test_simple_voting_takes_the_highest_top1(two_posters: SyntheticScene) -> None:
-    result = pipeline(two_posters, FakeClassifier(SCRIPTED), voting="simple").detect(
-        two_posters.scan, two_posters.image
-    )
+    result = pipeline(
+        two_posters, FakeClassifier(SCRIPTED), voting="simple", proposals=VOTED
+    ).detect(two_posters.scan, two_posters.image)
     (detection,) = result.detections
     assert (detection.label, detection.score, detection.box) == (
         "mug",
@@ -212,15 +216,16 @@ def test_json_record_follows_the_detect_contract(two_posters: SyntheticScene) ->
     assert cluster["n_points"] == result.clusters[0].n_points
 
 
-def test_refined_mode_reports_a_box_fitting_the_poster_labelled_by_the_default_boxes(
+def test_refined_mode_reports_a_box_fitting_the_poster_labelled_by_the_voted_boxes(
     two_posters: SyntheticScene,
 ) -> None:
     fake = FakeClassifier(by_colour)
-    config = {"selection": "all", "proposals": {"mode": "refined"}}
-    result = pipeline(two_posters, fake, **config).detect(two_posters.scan, two_posters.image)
-    default = pipeline(two_posters, FakeClassifier(by_colour), selection="all").detect(
+    result = pipeline(two_posters, fake, selection="all").detect(
         two_posters.scan, two_posters.image
     )
+    default = pipeline(
+        two_posters, FakeClassifier(by_colour), selection="all", proposals=VOTED
+    ).detect(two_posters.scan, two_posters.image)
     assert fake.n_crops == 6  # the three default boxes of each poster, as without refinement
     for refined, plain, truth in zip(
         result.detections, default.detections, two_posters.truths, strict=True
@@ -232,6 +237,21 @@ def test_refined_mode_reports_a_box_fitting_the_poster_labelled_by_the_default_b
             plain.box.as_xyxy(), truth.box_xyxy
         )
         assert box_iou(refined.box.as_xyxy(), truth.box_xyxy) >= 0.8
+        assert refined.classified_box == plain.box  # the crop the label was voted on
+        assert plain.voted_box is None
+
+
+@pytest.mark.parametrize("mode", ["refined", "thesis"])
+def test_a_cluster_whose_boxes_all_fall_outside_the_image_has_no_detection(
+    two_posters: SyntheticScene, mode: str
+) -> None:
+    fake = FakeClassifier(by_colour)
+    # The floor 5 m below the scan plane puts every floor-standing box below the image.
+    config = {"selection": "all", "proposals": {"mode": mode, "laser_height_m": 5.0}}
+    result = pipeline(two_posters, fake, **config).detect(two_posters.scan, two_posters.image)
+    assert result.clusters
+    assert result.detections == []
+    assert fake.n_crops == 0
 
 
 @pytest.mark.parametrize(("classify", "crops"), [("refined", 1), ("both", 4)])

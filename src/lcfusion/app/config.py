@@ -21,8 +21,9 @@ A detector settings file (every key optional; shown with its defaults)::
       min_score: 0.0
       scan_z_m: 0.0
       clustering: {eps_m: 0.1, min_samples: 3, features: thesis}
-      proposals: {mode: thesis, heights: [1.0, 1.5, 2.0], height_unit: width, anchor: floor,
-                  laser_height_m: 0.3}   # mode: refined reports a box fitted to the object
+      proposals: {mode: refined, heights: [1.0, 1.5, 2.0], height_unit: width, anchor: floor,
+                  laser_height_m: 0.3}   # refined: report a box fitted to the object (the
+                                         # label voted among these boxes); thesis: the voted box
       reuse: {enabled: false, max_motion_m: 0.05, max_age_s: 1.0}
     tracking:                      # detect-bag --tracks (lcfusion.core.tracking)
       gate_m: 0.5                  # largest predicted-to-measured distance matched, m

@@ -297,12 +297,14 @@ class DetectionPipeline:
         ``proposals.mode: thesis`` — the proposals of :func:`propose_boxes`, and the voted one
         is reported (``None`` here). ``refined`` — the refined box is reported; what is
         classified follows ``refinement.classify`` (by default the same proposals: the refined
-        crop labels worse, docs/detection.md, "Refined boxes"); where every proposal falls
-        outside the image, the refined crop is classified.
+        crop labels worse, docs/detection.md, "Refined boxes"). A cluster whose proposals all
+        fall outside the image has no detection in either mode: classifying its refined crop
+        instead named every such object wrongly and added more detections on walls than on
+        objects.
         """
         proposals = self._config.proposals
         boxes = propose_boxes(cluster, self._camera, self._extrinsic, proposals)
-        if proposals.mode != "refined":
+        if proposals.mode != "refined" or not boxes:
             return boxes, None
         refined = refine_box(
             cluster,
@@ -315,7 +317,7 @@ class DetectionPipeline:
         if refined is None:
             return boxes, None
         classify = proposals.refinement.classify
-        if classify == "refined" or not boxes:
+        if classify == "refined":
             return [refined], refined
         if classify == "both":
             return [refined, *boxes], refined
@@ -410,12 +412,12 @@ class DetectionPipeline:
             if result.score < config.min_score:
                 continue
             # Refined mode reports the refined box (with the voted box's probability).
-            box = boxes[result.box_index] if report is None else report
+            voted = boxes[result.box_index]
             detections.append(
                 Detection(
                     label=result.label,
                     score=result.score,
-                    box=box,
+                    box=voted if report is None else report,
                     proposals=tuple(boxes),
                     distance_m=cluster.nearest_m,
                     bearing_rad=cluster.bearing_rad,
@@ -425,6 +427,7 @@ class DetectionPipeline:
                     class_scores=tuple(
                         sorted(cumulative_scores(mine).items(), key=lambda s: (-s[1], s[0]))
                     ),
+                    voted_box=None if report is None or report == voted else voted,
                 )
             )
         return detections

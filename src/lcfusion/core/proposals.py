@@ -54,10 +54,11 @@ class ProposalConfig(BaseModel):
     """Settings of the box proposals (see the module docstring for the placement rule).
 
     Attributes:
-        mode: ``"thesis"`` — the boxes below, voted among; ``"refined"`` — one box fitted to
-            the object from the laser and the image (:mod:`lcfusion.core.box_refinement`,
-            applied by the pipeline, which has the image; the boxes below are its fallback
-            when refinement finds no box).
+        mode: ``"refined"`` (default) — one box fitted to the object from the laser and the
+            image is reported (:mod:`lcfusion.core.box_refinement`, applied by the pipeline,
+            which has the image), the label still voted among the boxes below, which are
+            also the reported box's fallback when refinement finds none; ``"thesis"`` — the
+            boxes below, voted among, the winner reported.
         heights: box heights in ``height_unit``, strictly increasing, one per box.
         height_unit: ``"m"``, ``"px"`` or ``"width"``.
         anchor: ``"floor"`` or ``"scan_line"``.
@@ -69,7 +70,7 @@ class ProposalConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    mode: Literal["thesis", "refined"] = "thesis"
+    mode: Literal["thesis", "refined"] = "refined"
     heights: tuple[float, ...] = (1.0, 1.5, 2.0)
     height_unit: Literal["m", "px", "width"] = "width"
     anchor: Literal["floor", "scan_line"] = "floor"

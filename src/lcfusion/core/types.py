@@ -599,7 +599,8 @@ class Detection:
     Attributes:
         label: the winning class name.
         score: cumulative score (sum of probabilities) or the simple top-1 probability.
-        box: the chosen box proposal.
+        box: the reported box: the voted proposal, or in ``proposals.mode: refined`` the box
+            fitted to the object.
         proposals: every box proposed for the cluster, lowest first.
         distance_m: nearest range of the cluster, metres.
         bearing_rad: bearing of the cluster centroid in the laser frame, radians.
@@ -613,6 +614,8 @@ class Detection:
             (``None`` otherwise, or while its track is tentative).
         track_label: that track's voted label (its detections' vote over its life), or
             ``None`` (no confirmed track, or no vote yet).
+        voted_box: the proposal whose crop the vote chose (the crop the label comes from),
+            where it differs from ``box``; ``None`` when ``box`` is that crop.
     """
 
     label: str
@@ -627,6 +630,12 @@ class Detection:
     class_scores: tuple[tuple[str, float], ...] = ()
     track_id: int | None = None
     track_label: str | None = None
+    voted_box: BoxProposal | None = None
+
+    @property
+    def classified_box(self) -> BoxProposal:
+        """The box of the crop the label comes from (the voted proposal)."""
+        return self.box if self.voted_box is None else self.voted_box
 
 
 @dataclass(frozen=True)

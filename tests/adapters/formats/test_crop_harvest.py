@@ -1,4 +1,4 @@
-"""The crop harvest: each detection's chosen box as a PNG with its sidecar, by track or label."""
+"""The crop harvest: each detection's voted crop as a PNG with its sidecar, by track or label."""
 
 from __future__ import annotations
 
@@ -51,10 +51,27 @@ def test_each_detection_becomes_its_crop_and_sidecar_grouped_by_track(tmp_path: 
         "score": 1.8,
         "probability": 1.8,
         "box_px": [10, 5, 30, 25],
+        "reported_box_px": [10, 5, 30, 25],
     }
     other = tmp_path / "crops" / "label-Egyptian_cat" / "000003_01.png"
     np.testing.assert_array_equal(load_image_rgb(other), image[0:16, 0:8])
     assert json.loads(other.with_suffix(".json").read_text())["track_id"] is None
+
+
+def test_a_refined_detection_gives_the_crop_its_label_was_voted_on(tmp_path: Path) -> None:
+    image = frame_image()
+    detection = replace(
+        detection_at("carton", 1.0, 1.0),
+        box=BoxProposal(12, 10, 30, 40),
+        voted_box=BoxProposal(10, 20, 32, 48),
+    )
+    record = FrameRecord(FrameResult(1.0, detections=(detection,)), 0)
+    CropHarvester(tmp_path).write(SensorFrame(1.0, scene_scan(1.0), image), record, None)
+    crop = tmp_path / "label-carton" / "000000_00.png"
+    np.testing.assert_array_equal(load_image_rgb(crop), image[20:48, 10:32])
+    sidecar = json.loads(crop.with_suffix(".json").read_text())
+    assert sidecar["box_px"] == [10, 20, 32, 48]
+    assert sidecar["reported_box_px"] == [12, 10, 30, 40]
 
 
 def test_a_tracked_crop_carries_its_tracks_position(tmp_path: Path) -> None:

@@ -1,10 +1,10 @@
-"""Harvested crops: each detection's chosen box as a PNG with a JSON sidecar (``--save-crops``).
+"""Harvested crops: each detection's voted crop as a PNG with a JSON sidecar (``--save-crops``).
 
 New classes are taught from crops the robot collected itself: ``detect-bag``, ``demo`` and
 ``eval sim`` with ``--save-crops DIR`` hand every processed camera frame to a
 :class:`CropHarvester` (a :class:`~lcfusion.core.ports.ResultRecorder`), which writes::
 
-    DIR/track-0007/000123_00.png     the chosen box of detection 0 of frame 123 (RGB)
+    DIR/track-0007/000123_00.png     the voted crop of detection 0 of frame 123 (RGB)
     DIR/track-0007/000123_00.json    its sidecar
     DIR/label-espresso/000130_01.png a detection without a track, by its current label
 
@@ -12,10 +12,11 @@ One folder per track when the run tracks (a track is one object: sorting is rena
 merging folders into ``DATA_DIR/<class>/``), else one per current label. The sidecar holds
 ``stamp_s`` (the scan's), ``image_stamp_s``, ``frame`` (the record's index), ``detection``,
 ``cluster`` (its id within the scan), ``track_id``, ``distance_m``, ``bearing_rad`` (laser
-frame), ``label``, ``score``, ``probability`` and ``box_px`` ([x0, y0, x1, y1], exclusive
-ends), and for a tracked detection ``track_position_m`` ([x, y], metres) in ``track_frame``
-(the odometry frame where the run knows the pose). ``lcfusion finetune`` and
-``lcfusion classify`` skip the ``.json`` files.
+frame), ``label``, ``score``, ``probability``, ``box_px`` (the crop's box, [x0, y0, x1, y1],
+exclusive ends) and ``reported_box_px`` (the detection's reported box: the refined one in
+``proposals.mode: refined``), and for a tracked detection ``track_position_m`` ([x, y],
+metres) in ``track_frame`` (the odometry frame where the run knows the pose).
+``lcfusion finetune`` and ``lcfusion classify`` skip the ``.json`` files.
 """
 
 from __future__ import annotations
@@ -72,7 +73,9 @@ class CropHarvester:
             return
         tracks = {t.id: t for t in record.tracks or () if t.id is not None}
         for n, detection in enumerate(record.result.detections):
-            box = detection.box
+            # The crop the label came from: what the classifier sees, hence what a model
+            # fine-tuned on these crops should learn from.
+            box = detection.classified_box
             crop = image[box.y0 : box.y1, box.x0 : box.x1]
             if crop.size == 0:
                 continue
@@ -91,6 +94,7 @@ class CropHarvester:
                 "score": detection.score,
                 "probability": detection.probability,
                 "box_px": box.as_xyxy(),
+                "reported_box_px": detection.box.as_xyxy(),
             }
             track = None if detection.track_id is None else tracks.get(detection.track_id)
             if track is not None:
