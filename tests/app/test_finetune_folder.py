@@ -65,6 +65,13 @@ def test_a_class_with_fewer_than_two_images_is_named(tmp_path: Path, count: int)
         (FinetuneSettings(epochs=0), "--epochs must be >= 1"),
         (FinetuneSettings(val_fraction=1.0), "--val-fraction must be in"),
         (FinetuneSettings(augmentations=-1), "augmentations must be >= 0"),
+        (FinetuneSettings(unfreeze_blocks=-1), r"--unfreeze-blocks must be in 0…8 .*got -1"),
+        (FinetuneSettings(unfreeze_blocks=9), r"--unfreeze-blocks must be in 0…8 .*got 9"),
+        (FinetuneSettings(unfreeze_blocks=1, unfreeze_epochs=0), "--unfreeze-epochs must be"),
+        (
+            FinetuneSettings(keep_imagenet=True, unfreeze_blocks=1),
+            r"--keep-imagenet needs a frozen backbone \(--unfreeze-blocks 0\)",
+        ),
     ],
 )
 def test_settings_out_of_range_are_refused_before_any_work(

@@ -19,7 +19,10 @@ other files (a harvest's JSON sidecars) are ignored. The steps:
    ``$LCFUSION_CACHE/features``);
 3. a linear head trained on them (:mod:`~lcfusion.adapters.classifiers.finetune_torch`);
    with ``keep_imagenet`` the new classes are outputs beside the 1000 ImageNet ones, whose
-   head stays as it was;
+   head stays as it was; with ``unfreeze_blocks`` N > 0 the network's last N stages are then
+   fine-tuned with that head on the same augmented crops
+   (:func:`~lcfusion.adapters.classifiers.finetune_torch.tune_last_blocks`), and the
+   validation features come from the changed network;
 4. the open-set threshold chosen on the validation split
    (:func:`~lcfusion.core.open_set.choose_unknown_threshold`; not with ``keep_imagenet``,
    where the ImageNet classes answer for everything else);
@@ -41,7 +44,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from lcfusion.adapters.classifiers.catalog import imagenet_labels
+from lcfusion.adapters.classifiers.catalog import EFFICIENTNET_LITE0_STAGES, imagenet_labels
 from lcfusion.adapters.classifiers.feature_cache import image_digest
 from lcfusion.adapters.classifiers.model_dir import (
     METADATA_FILE,
@@ -67,7 +70,7 @@ from lcfusion.errors import ConfigError, DatasetError
 
 if TYPE_CHECKING:
     from lcfusion.adapters.classifiers.feature_cache import FeatureCache
-    from lcfusion.adapters.classifiers.finetune_torch import Lite0Features
+    from lcfusion.adapters.classifiers.finetune_torch import GridFeatureNetwork, Lite0Features
 
 __all__ = [
     "FinetuneResult",
@@ -107,6 +110,13 @@ class FinetuneSettings:
         reject_fraction: share of correct validation answers the open-set threshold may
             turn into ``unknown``.
         cache: the feature cache's folder (default ``$LCFUSION_CACHE/features``).
+        unfreeze_blocks: EfficientNet-Lite0's stages fine-tuned after the head, counted
+            from the network's end (0 … ``EFFICIENTNET_LITE0_STAGES`` = 8): 0 keeps the
+            backbone frozen, 1 the final 1 × 1 convolution (``conv_head``), 2 also the last
+            MBConv stage (``blocks.6``) …, 8 everything after the stem. Not with
+            ``keep_imagenet``.
+        unfreeze_epochs: passes over the augmented training crops while those stages are
+            fine-tuned (≥ 1; used only with ``unfreeze_blocks`` > 0).
     """
 
     epochs: int = 1000
@@ -116,6 +126,8 @@ class FinetuneSettings:
     seed: int = 0
     reject_fraction: float = DEFAULT_REJECT_FRACTION
     cache: Path | None = None
+    unfreeze_blocks: int = 0
+    unfreeze_epochs: int = 5
 
 
 @dataclass(frozen=True)
@@ -154,6 +166,8 @@ class FinetuneResult:
         scores: per-class precision/recall and the confusion of the open-set answers.
         export_max_abs_prob_diff: the export check's largest |p_torch − p_onnx|.
         cache_hits, cache_misses: feature-cache lookups answered from disk / computed.
+        unfrozen: the fine-tuned stages' names (``("blocks.6", "conv_head")``), in forward
+            order; empty with a frozen backbone.
     """
 
     classes: tuple[str, ...]
@@ -169,6 +183,7 @@ class FinetuneResult:
     export_max_abs_prob_diff: float
     cache_hits: int
     cache_misses: int
+    unfrozen: tuple[str, ...] = ()
 
     def summary(self) -> dict[str, object]:
         """The CLI's JSON line: classes, val_accuracy, train/val images, seconds, model."""
@@ -223,6 +238,37 @@ def _augmentations(digest: str, count: int, seed: int) -> list[Augmentation]:
     return [IDENTITY, *(sample_augmentation(rng) for _ in range(count))]
 
 
+@dataclass(frozen=True, eq=False)
+class _AugmentedSet:
+    """Images, each as it is and augmented: one row per (image, augmentation).
+
+    Attributes:
+        sources: the images.
+        items: per row, the image's digest and the augmentation (the feature cache's key).
+        owner: per row, the index of its image in ``sources``.
+    """
+
+    sources: Sequence[UInt8Image]
+    items: tuple[tuple[str, Augmentation], ...]
+    owner: tuple[int, ...]
+
+    def crops(self, rows: Sequence[int]) -> list[UInt8Image]:
+        """The augmented crops of ``rows``."""
+        return [augment(self.sources[self.owner[r]], self.items[r][1]) for r in rows]
+
+
+def _augmented(sources: Sequence[UInt8Image], copies: int, seed: int) -> _AugmentedSet:
+    """Each of ``sources`` and ``copies`` augmented copies of it, drawn from its content."""
+    items: list[tuple[str, Augmentation]] = []
+    owner: list[int] = []
+    for i, image in enumerate(sources):
+        digest = image_digest(image)
+        for aug in _augmentations(digest, copies, seed):
+            items.append((digest, aug))
+            owner.append(i)
+    return _AugmentedSet(sources, tuple(items), tuple(owner))
+
+
 def _check_settings(settings: FinetuneSettings, out: Path, data_dir: Path) -> None:
     if settings.epochs < 1:
         raise ConfigError(f"--epochs must be >= 1, got {settings.epochs}")
@@ -230,6 +276,19 @@ def _check_settings(settings: FinetuneSettings, out: Path, data_dir: Path) -> No
         raise ConfigError(f"--val-fraction must be in (0, 1), got {settings.val_fraction}")
     if settings.augmentations < 0:
         raise ConfigError(f"augmentations must be >= 0, got {settings.augmentations}")
+    if not 0 <= settings.unfreeze_blocks <= EFFICIENTNET_LITE0_STAGES:
+        raise ConfigError(
+            f"--unfreeze-blocks must be in 0…{EFFICIENTNET_LITE0_STAGES} (0: frozen backbone, "
+            f"1: the final convolution, {EFFICIENTNET_LITE0_STAGES}: every stage after the "
+            f"stem), got {settings.unfreeze_blocks}"
+        )
+    if settings.unfreeze_epochs < 1:
+        raise ConfigError(f"--unfreeze-epochs must be >= 1, got {settings.unfreeze_epochs}")
+    if settings.keep_imagenet and settings.unfreeze_blocks:
+        raise ConfigError(
+            "--keep-imagenet needs a frozen backbone (--unfreeze-blocks 0): the kept ImageNet "
+            "head would see the fine-tuned stages' changed features and change its answers"
+        )
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out} exists and is not a folder")
     if out.resolve().is_relative_to(data_dir.resolve()):
@@ -270,32 +329,22 @@ def finetune(
         export_finetuned,
         negative_photos,
         train_head,
+        tune_last_blocks,
     )
 
-    def features_of(
-        sources: Sequence[UInt8Image], copies: int
-    ) -> tuple[NDArray[np.float32], list[int]]:
-        """Features of each source and its augmented copies; the source index of each row."""
-        items: list[tuple[str, Augmentation]] = []
-        owner: list[int] = []
-        for i, image in enumerate(sources):
-            digest = image_digest(image)
-            for aug in _augmentations(digest, copies, settings.seed):
-                items.append((digest, aug))
-                owner.append(i)
-        feats = cache.features(
-            items,
-            lambda rows: extractor([augment(sources[owner[r]], items[r][1]) for r in rows]),
-        )
-        return feats, owner
+    def features_of(rows: _AugmentedSet) -> NDArray[np.float32]:
+        """The frozen network's features of each row, through the cache."""
+        return cache.features(rows.items, lambda missing: extractor(rows.crops(missing)))
 
-    train_feats, owner = features_of([images[i] for i in train_idx], settings.augmentations)
-    train_labels = labels[train_idx][owner]
-    val_feats, _ = features_of([images[i] for i in val_idx], 0)
+    train_set = _augmented([images[i] for i in train_idx], settings.augmentations, settings.seed)
+    train_feats = features_of(train_set)
+    train_labels = labels[train_idx][list(train_set.owner)]
+    val_images = [images[i] for i in val_idx]
+    val_feats = features_of(_augmented(val_images, 0, settings.seed))
     base = negatives = None
     if settings.keep_imagenet:
         base = extractor.base_head()
-        negatives, _ = features_of(negative_photos(), _NEGATIVE_COPIES)
+        negatives = features_of(_augmented(negative_photos(), _NEGATIVE_COPIES, settings.seed))
     head = train_head(
         train_feats,
         train_labels,
@@ -313,6 +362,20 @@ def finetune(
             settings.reject_fraction,
         )
         head = replace(head, prototypes=prototypes, gate=gate)
+    network: GridFeatureNetwork = extractor
+    unfrozen: tuple[str, ...] = ()
+    if settings.unfreeze_blocks:
+        tuned, head = tune_last_blocks(
+            extractor,
+            train_set.crops,
+            train_labels,
+            head,
+            settings.unfreeze_blocks,
+            settings.unfreeze_epochs,
+            settings.seed,
+        )
+        network, unfrozen = tuned, tuned.unfrozen
+        val_feats = tuned(val_images)
 
     all_labels = folder.classes if base is None else (*imagenet_labels(), *folder.classes)
     probs = softmax(head.logits(val_feats), axis=1)
@@ -328,9 +391,7 @@ def finetune(
 
     out.mkdir(parents=True, exist_ok=True)
     (out / METADATA_FILE).unlink(missing_ok=True)  # the directory is a model only once done
-    report = export_finetuned(
-        extractor, head, spec, out / MODEL_FILE, [images[i] for i in val_idx[:_CHECK_CROPS]]
-    )
+    report = export_finetuned(network, head, spec, out / MODEL_FILE, val_images[:_CHECK_CROPS])
     result = FinetuneResult(
         classes=folder.classes,
         val_accuracy=val_accuracy,
@@ -345,9 +406,16 @@ def finetune(
         export_max_abs_prob_diff=float(report.max_abs_prob_diff or 0.0),
         cache_hits=cache.hits,
         cache_misses=cache.misses,
+        unfrozen=unfrozen,
     )
     _write_report(out, result, settings, data_dir)
-    write_model_metadata(out, spec, base=extractor.spec.name, keep_imagenet=settings.keep_imagenet)
+    write_model_metadata(
+        out,
+        spec,
+        base=extractor.spec.name,
+        keep_imagenet=settings.keep_imagenet,
+        unfrozen_blocks=settings.unfreeze_blocks,
+    )
     return result
 
 
@@ -411,6 +479,7 @@ def _write_report(
         },
         "export_max_abs_prob_diff": result.export_max_abs_prob_diff,
         "feature_cache": {"hits": result.cache_hits, "misses": result.cache_misses},
+        "unfrozen": list(result.unfrozen),
         "data": str(data_dir),
         "settings": {
             "epochs": settings.epochs,
@@ -419,6 +488,8 @@ def _write_report(
             "augmentations": settings.augmentations,
             "seed": settings.seed,
             "reject_fraction": settings.reject_fraction,
+            "unfreeze_blocks": settings.unfreeze_blocks,
+            "unfreeze_epochs": settings.unfreeze_epochs,
         },
     }
     (out / REPORT_JSON).write_text(json.dumps(payload, indent=1) + "\n", encoding="utf-8")
@@ -427,6 +498,17 @@ def _write_report(
 
 def _fraction(value: float | None) -> str:
     return "—" if value is None else f"{value:.3f}"
+
+
+def _backbone_line(result: FinetuneResult, settings: FinetuneSettings) -> str:
+    """The report's line on the backbone: frozen, or which stages were fine-tuned and how."""
+    if not result.unfrozen:
+        return "unfrozen blocks: 0 (the backbone is EfficientNet-Lite0's, unchanged)"
+    return (
+        f"unfrozen blocks: {settings.unfreeze_blocks} ({', '.join(result.unfrozen)}), "
+        f"fine-tuned with the head for {settings.unfreeze_epochs} epochs after it, at a "
+        "smaller learning rate, BatchNorm statistics frozen"
+    )
 
 
 def _report_markdown(result: FinetuneResult, settings: FinetuneSettings) -> str:
@@ -457,6 +539,7 @@ def _report_markdown(result: FinetuneResult, settings: FinetuneSettings) -> str:
         f"- {open_set}",
         f"- head: {settings.epochs} epochs on frozen EfficientNet-Lite0 features "
         f"({result.cache_hits} cached, {result.cache_misses} computed); {result.seconds:.1f} s",
+        f"- {_backbone_line(result, settings)}",
         f"- ONNX export checked against torch: max |Δp| = {result.export_max_abs_prob_diff:.2g}",
         "",
         "| class | precision | recall |",

@@ -69,7 +69,25 @@ def test_model_dir_metadata_round_trips(tmp_path: Path) -> None:
     read = read_model_dir(directory)
     assert read.spec == SPEC
     assert read.onnx_path == directory / MODEL_FILE
-    assert (read.base, read.keep_imagenet) == ("hand-built", False)
+    assert (read.base, read.keep_imagenet, read.unfrozen_blocks) == ("hand-built", False, 0)
+
+
+def test_the_unfrozen_blocks_count_round_trips(tmp_path: Path) -> None:
+    directory = colour_model_dir(tmp_path / "m")
+    write_model_metadata(directory, SPEC, base="hand-built", keep_imagenet=False, unfrozen_blocks=2)
+    assert json.loads((directory / METADATA_FILE).read_text())["unfrozen_blocks"] == 2
+    assert read_model_dir(directory).unfrozen_blocks == 2
+
+
+@pytest.mark.parametrize("value", ["two", -1, True, 1.5])
+def test_an_unfrozen_blocks_value_that_is_not_a_count_names_the_field(
+    tmp_path: Path, value: object
+) -> None:
+    directory = colour_model_dir(tmp_path / "m")
+    data = json.loads((directory / METADATA_FILE).read_text()) | {"unfrozen_blocks": value}
+    (directory / METADATA_FILE).write_text(json.dumps(data))
+    with pytest.raises(ClassifierError, match="unfrozen_blocks must be a non-negative integer"):
+        read_model_dir(directory)
 
 
 @pytest.mark.parametrize("backend", ["onnx", "openvino"])

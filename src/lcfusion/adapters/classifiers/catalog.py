@@ -20,6 +20,7 @@ __all__ = [
     "BUILTIN_MODELS",
     "CACHE_ENV",
     "EFFICIENTNET_LITE0",
+    "EFFICIENTNET_LITE0_STAGES",
     "RESNET18",
     "RESNET18_FILENAME",
     "builtin_spec",
@@ -35,6 +36,11 @@ __all__ = [
 
 EFFICIENTNET_LITE0 = "efficientnet_lite0"
 RESNET18 = "resnet18"
+#: The stages of EfficientNet-Lite0 that fine-tuning can unfreeze (``--unfreeze-blocks``),
+#: counted from the network's end: the final 1 × 1 convolution (timm's ``conv_head`` with
+#: its BatchNorm ``bn2``), then timm's seven ``blocks`` stages, last first; the stem
+#: (``conv_stem``, ``bn1``) always stays frozen.
+EFFICIENTNET_LITE0_STAGES = 8
 #: The model names lcfusion can build (torch, or exported to ONNX).
 BUILTIN_MODELS: tuple[str, ...] = (EFFICIENTNET_LITE0, RESNET18)
 #: torchvision's file name for ``ResNet18_Weights.IMAGENET1K_V1``.

@@ -1,4 +1,5 @@
-"""Fine-tuning EfficientNet-Lite0 in torch: frozen features, a trained linear head, the export.
+"""Fine-tuning EfficientNet-Lite0 in torch: frozen features, a trained linear head, optionally
+the last stages unfrozen, the export.
 
 torch and timm are imported only here (and in :mod:`.torch_models`, :mod:`.export`).
 
@@ -12,23 +13,30 @@ torch and timm are imported only here (and in :mod:`.torch_models`, :mod:`.expor
   beside the 1000: their crops' cross-entropy over all 1000 + K outputs, plus, on
   ``negatives`` (photos of other things), the cross-entropy against the base model's own
   answer, which keeps the new outputs low where they do not belong.
+* :func:`tune_last_blocks` — the last stages of a copy of the network
+  (:data:`~.catalog.EFFICIENTNET_LITE0_STAGES`) trained with the head, starting from the head
+  trained on frozen features; gives :class:`TunedFeatures`, the same grid features through
+  the changed network (torch).
 * :func:`export_finetuned` — the network with the head as one module, exported to ONNX and
   checked against torch by :func:`~.export.export_onnx`.
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
 from lcfusion.adapters.classifiers.catalog import (
+    EFFICIENTNET_LITE0_STAGES,
     cache_dir,
     efficientnet_lite0_spec,
     efficientnet_lite0_weights_path,
@@ -37,17 +45,20 @@ from lcfusion.adapters.classifiers.export import ExportReport, check_crops, expo
 from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
 from lcfusion.adapters.classifiers.torch_models import TorchClassifier, build_efficientnet_lite0
 from lcfusion.core.open_set import prototype_similarity
-from lcfusion.core.preprocessing import ModelSpec, preprocess_batch
+from lcfusion.core.preprocessing import Float32Array, ModelSpec, Preprocessing, preprocess_batch
 from lcfusion.core.types import UInt8Image
 from lcfusion.errors import ClassifierError
 
 __all__ = [
     "FEATURE_DIM",
+    "GridFeatureNetwork",
     "HeadWeights",
     "Lite0Features",
+    "TunedFeatures",
     "export_finetuned",
     "negative_photos",
     "train_head",
+    "tune_last_blocks",
 ]
 
 #: Side of the grid the last feature map is averaged over.
@@ -61,6 +72,14 @@ GATE_SCALE = 1000.0
 #: Largest |feature_torch − feature_onnx| accepted for the feature network's export.
 FEATURE_TOLERANCE = 1e-3
 _BATCH = 32
+#: Adam's learning rate of the head while the last stages are fine-tuned.
+TUNE_HEAD_LR = 1e-3
+#: The unfrozen stages' learning rate as a fraction of the head's: they start trained.
+BACKBONE_LR_RATIO = 0.1
+#: Bytes of the frozen part's outputs kept in memory while the last stages are fine-tuned;
+#: above it the frozen part runs again for every batch of every epoch (about 15–25 × slower
+#: per epoch with one or two stages unfrozen).
+ACTIVATION_BUDGET_BYTES = 1 << 30
 #: scikit-image's bundled photos (no download) used as negatives for ``--keep-imagenet``.
 _NEGATIVE_PHOTOS = (
     "astronaut",
@@ -94,6 +113,22 @@ def _end(index: int, size: int) -> int:
     return -((-(index + 1) * size) // GRID)
 
 
+def _grid_pool(maps: torch.Tensor) -> torch.Tensor:
+    """(N, C · GRID²) means of (N, C, H, W) maps over a GRID × GRID grid, channel-major."""
+    # adaptive_avg_pool2d(maps, GRID).flatten(1) written out with static windows (the
+    # exporter cannot take it): cell i spans [floor(i·S/G), ceil((i+1)·S/G)), overlapping
+    # when G does not divide the map's side S (7 → [0, 4) and [3, 7)).
+    height, width = int(maps.shape[2]), int(maps.shape[3])
+    cells = [
+        maps[:, :, _start(i, height) : _end(i, height), _start(j, width) : _end(j, width)].mean(
+            dim=(2, 3)
+        )
+        for i in range(GRID)
+        for j in range(GRID)
+    ]
+    return torch.stack(cells, dim=2).flatten(1)
+
+
 class _GridFeatures(torch.nn.Module):
     """The backbone's last feature map averaged over a GRID × GRID grid, flattened."""
 
@@ -102,19 +137,7 @@ class _GridFeatures(torch.nn.Module):
         self.backbone = backbone
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        maps = self.backbone.forward_features(x)
-        # adaptive_avg_pool2d(maps, GRID).flatten(1) written out with static windows (the
-        # exporter cannot take it): cell i spans [floor(i·S/G), ceil((i+1)·S/G)), overlapping
-        # when G does not divide the map's side S (7 → [0, 4) and [3, 7)).
-        height, width = int(maps.shape[2]), int(maps.shape[3])
-        cells = [
-            maps[:, :, _start(i, height) : _end(i, height), _start(j, width) : _end(j, width)].mean(
-                dim=(2, 3)
-            )
-            for i in range(GRID)
-            for j in range(GRID)
-        ]
-        return torch.stack(cells, dim=2).flatten(1)
+        return _grid_pool(self.backbone.forward_features(x))
 
 
 class _Finetuned(torch.nn.Module):
@@ -176,6 +199,42 @@ class HeadWeights:
         return out
 
 
+def _feature_spec(spec: ModelSpec) -> ModelSpec:
+    """The grid feature network's spec: one label per feature, the base model's preprocessing."""
+    labels = tuple(f"f{i}" for i in range(FEATURE_DIM))
+    return ModelSpec(f"{spec.name}-grid-features", labels, spec.preprocessing)
+
+
+def _batched_features(
+    images: Sequence[UInt8Image],
+    preprocessing: Preprocessing,
+    forward: Callable[[Float32Array], NDArray[np.floating]],
+) -> NDArray[np.float32]:
+    """(N, FEATURE_DIM) features of RGB uint8 crops, ``_BATCH`` crops per forward pass."""
+    out = np.zeros((len(images), FEATURE_DIM), dtype=np.float32)
+    for start in range(0, len(images), _BATCH):
+        batch = preprocess_batch(images[start : start + _BATCH], preprocessing)
+        out[start : start + len(batch)] = forward(batch)
+    return out
+
+
+def _classifier(backbone: Any, head: HeadWeights, spec: ModelSpec) -> TorchClassifier:
+    """The grid features of ``backbone`` with ``head`` on top, as a torch classifier."""
+    return TorchClassifier(_Finetuned(backbone, head), spec, device="cpu")
+
+
+class GridFeatureNetwork(Protocol):
+    """Grid features of crops, and the classifier those features and a head make."""
+
+    def __call__(self, images: Sequence[UInt8Image]) -> NDArray[np.float32]:
+        """(N, FEATURE_DIM) features of RGB uint8 crops."""
+        ...
+
+    def classifier(self, head: HeadWeights, spec: ModelSpec) -> TorchClassifier:
+        """The network with ``head`` on top, as a torch classifier (for the export)."""
+        ...
+
+
 class Lite0Features:
     """EfficientNet-Lite0's frozen grid features, computed by ONNX Runtime on the CPU.
 
@@ -208,6 +267,11 @@ class Lite0Features:
         """Identifies these features: the checkpoint's bytes, the preprocessing, the grid."""
         return self._key
 
+    @property
+    def module(self) -> Any:
+        """The torch network (timm's EfficientNet); :func:`tune_last_blocks` trains a copy."""
+        return self._module
+
     def base_head(self) -> HeadWeights:
         """The ImageNet classifier layer, acting on grid features (1000 × 5120).
 
@@ -226,11 +290,7 @@ class Lite0Features:
         if self._runner is not None:
             return self._runner
         path = cache_dir() / f"{self._key}.onnx"
-        spec = ModelSpec(
-            f"{self.spec.name}-grid-features",
-            tuple(f"f{i}" for i in range(FEATURE_DIM)),
-            self.spec.preprocessing,
-        )
+        spec = _feature_spec(self.spec)
         network = TorchClassifier(_GridFeatures(self._module), spec, device="cpu")
         if not path.is_file():
             export_onnx(network, path, check=False)
@@ -249,16 +309,42 @@ class Lite0Features:
     def __call__(self, images: Sequence[UInt8Image]) -> NDArray[np.float32]:
         """(N, 5120) features of RGB uint8 crops, ``_BATCH`` crops per forward pass."""
         runner = self._feature_network()
-        out = np.zeros((len(images), FEATURE_DIM), dtype=np.float32)
-        for start in range(0, len(images), _BATCH):
-            batch = preprocess_batch(images[start : start + _BATCH], self.spec.preprocessing)
-            out[start : start + len(batch)] = runner.forward(batch)
-            self.calls += 1
-        return out
+        self.calls += math.ceil(len(images) / _BATCH)
+        return _batched_features(images, self.spec.preprocessing, runner.forward)
 
     def classifier(self, head: HeadWeights, spec: ModelSpec) -> TorchClassifier:
         """The grid features with ``head`` on top, as a torch classifier."""
-        return TorchClassifier(_Finetuned(self._module, head), spec, device="cpu")
+        return _classifier(self._module, head, spec)
+
+
+class TunedFeatures:
+    """Grid features of EfficientNet-Lite0 with its last stages fine-tuned, computed by torch
+    on the CPU (made by :func:`tune_last_blocks`).
+
+    Attributes:
+        spec: the base model's spec (its preprocessing is the features').
+        unfrozen: the fine-tuned stages' names in timm's network, in forward order
+            (``("blocks.6", "conv_head")`` for two).
+    """
+
+    def __init__(self, module: Any, spec: ModelSpec, unfrozen: tuple[str, ...]) -> None:
+        self._module = module
+        self.spec = spec
+        self.unfrozen = unfrozen
+        self._network = TorchClassifier(_GridFeatures(module), _feature_spec(spec), device="cpu")
+
+    @property
+    def module(self) -> Any:
+        """The fine-tuned torch network (timm's EfficientNet)."""
+        return self._module
+
+    def __call__(self, images: Sequence[UInt8Image]) -> NDArray[np.float32]:
+        """(N, 5120) features of RGB uint8 crops, ``_BATCH`` crops per forward pass."""
+        return _batched_features(images, self.spec.preprocessing, self._network.forward)
+
+    def classifier(self, head: HeadWeights, spec: ModelSpec) -> TorchClassifier:
+        """The fine-tuned grid features with ``head`` on top, as a torch classifier."""
+        return _classifier(self._module, head, spec)
 
 
 def train_head(
@@ -330,6 +416,125 @@ def train_head(
     )
 
 
+def _stages(module: Any) -> list[tuple[str, torch.nn.Module]]:
+    """The stages ``blocks`` of :func:`tune_last_blocks` counts, in forward order, by name:
+    timm's seven ``blocks`` stages, then the final 1 × 1 convolution with its BatchNorm."""
+    stages: list[tuple[str, torch.nn.Module]] = [
+        (f"blocks.{i}", stage) for i, stage in enumerate(module.blocks)
+    ]
+    stages.append(("conv_head", torch.nn.Sequential(module.conv_head, module.bn2)))
+    if len(stages) != EFFICIENTNET_LITE0_STAGES:
+        raise ClassifierError(
+            f"the network has {len(stages)} stages, EfficientNet-Lite0 has "
+            f"{EFFICIENTNET_LITE0_STAGES}"
+        )
+    return stages
+
+
+def tune_last_blocks(
+    features: Lite0Features,
+    crops: Callable[[Sequence[int]], Sequence[UInt8Image]],
+    labels: NDArray[np.int64],
+    head: HeadWeights,
+    blocks: int,
+    epochs: int,
+    seed: int = 0,
+    learning_rate: float = TUNE_HEAD_LR,
+    weight_decay: float = 1e-4,
+    activation_budget_bytes: int = ACTIVATION_BUDGET_BYTES,
+) -> tuple[TunedFeatures, HeadWeights]:
+    """Fine-tune the last ``blocks`` stages of a copy of the network together with ``head``.
+
+    The stages are counted from the end (:func:`_stages`: 1 = ``conv_head``, 2 = also
+    ``blocks.6`` …, 8 = everything after the stem); ``features``' own network stays as it
+    was. ``head`` is the head trained on the frozen features (:func:`train_head`, without a
+    gate): starting from a random head, its large first gradients would undo the pretrained
+    stages. Each epoch is one pass over the N crops in shuffled batches of ``_BATCH``:
+    cross-entropy of the head's logits on the grid features, Adam with the head at
+    ``learning_rate`` (and ``weight_decay``), the stages at ``BACKBONE_LR_RATIO`` of it
+    (no decay: they start from trained weights). BatchNorm stays in eval mode: its running
+    statistics stay ImageNet's rather than being re-estimated from batches of a few crops;
+    its scale and shift are trained with their stage. The frozen part's output for each crop
+    is computed once (no gradient) and kept in memory when all of them fit
+    ``activation_budget_bytes``, else computed again for every batch.
+
+    Args:
+        crops: ``crops(rows)`` gives the RGB uint8 training crops at those indices.
+        labels: (N,) class indices into ``head``'s K outputs.
+        epochs: passes over the crops (≥ 1).
+        seed: the batches' order.
+
+    Returns:
+        The fine-tuned features and head.
+
+    Raises:
+        ClassifierError: ``blocks`` outside 1…8 or ``epochs`` below 1.
+    """
+    if not 1 <= blocks <= EFFICIENTNET_LITE0_STAGES:
+        raise ClassifierError(
+            f"--unfreeze-blocks must be in 1…{EFFICIENTNET_LITE0_STAGES} here, got {blocks}"
+        )
+    if epochs < 1:
+        raise ClassifierError(f"--unfreeze-epochs must be >= 1, got {epochs}")
+    module = copy.deepcopy(features.module).eval()
+    stages = _stages(module)
+    cut = len(stages) - blocks
+    frozen = torch.nn.Sequential(module.conv_stem, module.bn1, *(s for _, s in stages[:cut]))
+    tuned = torch.nn.Sequential(*(s for _, s in stages[cut:]))
+    module.requires_grad_(False)
+    tuned.requires_grad_(True)
+    preprocessing = features.spec.preprocessing
+
+    def frozen_output(rows: Sequence[int]) -> torch.Tensor:
+        with torch.no_grad():
+            out: torch.Tensor = frozen(
+                torch.from_numpy(preprocess_batch(crops(rows), preprocessing))
+            )
+        return out
+
+    count = len(labels)
+    with torch.no_grad():
+        size = preprocessing.input_size
+        shape = frozen(torch.zeros((1, 3, size, size))).shape[1:]
+    kept: torch.Tensor | None = None
+    if count * math.prod(shape) * 4 <= activation_budget_bytes:  # float32
+        kept = torch.empty((count, *shape))
+        for start in range(0, count, _BATCH):
+            stop = min(start + _BATCH, count)
+            kept[start:stop] = frozen_output(range(start, stop))
+
+    weight = torch.nn.Parameter(torch.from_numpy(head.weight.copy()))
+    bias = torch.nn.Parameter(torch.from_numpy(head.bias.copy()))
+    optimiser = torch.optim.Adam(
+        [
+            {"params": [weight, bias], "lr": learning_rate, "weight_decay": weight_decay},
+            {
+                "params": list(tuned.parameters()),
+                "lr": learning_rate * BACKBONE_LR_RATIO,
+                "weight_decay": 0.0,
+            },
+        ]
+    )
+    generator = torch.Generator().manual_seed(seed)
+    y = torch.from_numpy(np.asarray(labels, dtype=np.int64))
+    for _ in range(epochs):
+        order = torch.randperm(count, generator=generator)
+        for start in range(0, count, _BATCH):
+            batch = order[start : start + _BATCH]
+            x = kept[batch] if kept is not None else frozen_output(batch.tolist())
+            logits = _grid_pool(tuned(x)) @ weight.T + bias
+            loss = torch.nn.functional.cross_entropy(logits, y[batch])
+            optimiser.zero_grad()
+            loss.backward()  # type: ignore[no-untyped-call]
+            optimiser.step()
+    module.requires_grad_(False)
+    names = tuple(name for name, _ in stages[cut:])
+    tuned_head = HeadWeights(
+        weight.detach().numpy().astype(np.float32), bias.detach().numpy().astype(np.float32)
+    )
+    return TunedFeatures(module, features.spec, names), tuned_head
+
+
 def negative_photos() -> list[UInt8Image]:
     """Photos of everyday things (scikit-image's bundled ones), RGB: negatives for
     ``--keep-imagenet``."""
@@ -345,7 +550,7 @@ def negative_photos() -> list[UInt8Image]:
 
 
 def export_finetuned(
-    features: Lite0Features,
+    features: GridFeatureNetwork,
     head: HeadWeights,
     spec: ModelSpec,
     out: Path,

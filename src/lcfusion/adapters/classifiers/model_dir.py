@@ -7,7 +7,7 @@ threshold — plus where the model came from::
 
     {"format": 1, "model": "model.onnx", "name": "dock-pallet",
      "labels": ["dock", "pallet"], "preprocessing": {...}, "unknown_threshold": 0.62,
-     "base": "efficientnet_lite0", "keep_imagenet": false}
+     "base": "efficientnet_lite0", "keep_imagenet": false, "unfrozen_blocks": 0}
 
 The ``.onnx`` file carries the same spec in its own metadata, so the file alone also runs
 (``--model MODEL_DIR/model.onnx``). No inference engine is imported here.
@@ -49,15 +49,20 @@ class ModelDirectory:
         spec: name, labels, preprocessing and open-set threshold.
         base: the model whose features it was trained on (e.g. ``"efficientnet_lite0"``).
         keep_imagenet: whether its labels start with the 1000 ImageNet classes.
+        unfrozen_blocks: how many of the base's last stages were fine-tuned (0: its
+            backbone is the base's, unchanged; ``lcfusion finetune --unfreeze-blocks``).
     """
 
     onnx_path: Path
     spec: ModelSpec
     base: str
     keep_imagenet: bool
+    unfrozen_blocks: int = 0
 
 
-def write_model_metadata(directory: Path, spec: ModelSpec, base: str, keep_imagenet: bool) -> Path:
+def write_model_metadata(
+    directory: Path, spec: ModelSpec, base: str, keep_imagenet: bool, unfrozen_blocks: int = 0
+) -> Path:
     """Write ``directory/model.json`` for ``spec`` (atomically); returns its path."""
     data = json.loads(spec_to_metadata(spec))
     payload = {
@@ -66,6 +71,7 @@ def write_model_metadata(directory: Path, spec: ModelSpec, base: str, keep_image
         **data,
         "base": base,
         "keep_imagenet": keep_imagenet,
+        "unfrozen_blocks": unfrozen_blocks,
     }
     path = directory / METADATA_FILE
     partial = path.with_name(f".{path.name}.partial")
@@ -104,10 +110,16 @@ def read_model_dir(directory: Path) -> ModelDirectory:
     onnx_path = directory / model_name
     if not onnx_path.is_file():
         raise ClassifierError(f"model directory {directory} has no network file {model_name}")
+    unfrozen = data.get("unfrozen_blocks", 0)
+    if not isinstance(unfrozen, int) or isinstance(unfrozen, bool) or unfrozen < 0:
+        raise ClassifierError(
+            f"{meta_path}: unfrozen_blocks must be a non-negative integer, got {unfrozen!r}"
+        )
     spec = spec_from_metadata(text, str(meta_path))
     return ModelDirectory(
         onnx_path=onnx_path,
         spec=spec,
         base=str(data.get("base", "")),
         keep_imagenet=bool(data.get("keep_imagenet", False)),
+        unfrozen_blocks=unfrozen,
     )

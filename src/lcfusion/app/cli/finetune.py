@@ -20,7 +20,9 @@ def register(subparsers: Any) -> None:
             "in DATA_DIR/<class>/, augmented like robot crops, with a stratified validation "
             "split; write MODEL_DIR/model.onnx (checked against torch), model.json (classes, "
             "preprocessing, open-set threshold) and the report (report.md, report.json, "
-            "confusion.png). Run it with --model MODEL_DIR. With --json the last line is "
+            "confusion.png). With --unfreeze-blocks N the last N stages of the network are "
+            "then fine-tuned with the head (slower; not with --keep-imagenet). Run it with "
+            "--model MODEL_DIR. With --json the last line is "
             '{"classes": [...], "val_accuracy": ..., "train_images": ..., "val_images": ..., '
             '"seconds": ..., "model": ...}.'
         ),
@@ -40,6 +42,24 @@ def register(subparsers: Any) -> None:
         "--augmentations", type=int, default=4, help="augmented copies per training image (4)"
     )
     parser.add_argument("--seed", type=int, default=0, help="split, augmentation, head (0)")
+    parser.add_argument(
+        "--unfreeze-blocks",
+        type=int,
+        default=0,
+        metavar="N",
+        help=(
+            "fine-tune EfficientNet-Lite0's last N stages after the head: 0 keeps the backbone "
+            "frozen (default), 1 the final 1x1 convolution, 2 also the last MBConv stage "
+            "(blocks.6), ... 8 every stage after the stem"
+        ),
+    )
+    parser.add_argument(
+        "--unfreeze-epochs",
+        type=int,
+        default=5,
+        metavar="E",
+        help="passes over the augmented crops while the unfrozen stages train (5)",
+    )
     parser.add_argument("--json", action="store_true", help="end with the summary as JSON")
     parser.set_defaults(handler=finetune_command)
 
@@ -59,6 +79,8 @@ def finetune_command(args: argparse.Namespace) -> int:
             keep_imagenet=args.keep_imagenet,
             augmentations=args.augmentations,
             seed=args.seed,
+            unfreeze_blocks=args.unfreeze_blocks,
+            unfreeze_epochs=args.unfreeze_epochs,
         ),
     )
     threshold = (
@@ -72,6 +94,8 @@ def finetune_command(args: argparse.Namespace) -> int:
         f"validation accuracy {result.val_accuracy:.3f}, unknown below {threshold}; "
         f"{result.seconds:.1f} s"
     )
+    if result.unfrozen:
+        print(f"unfrozen blocks: {len(result.unfrozen)} ({', '.join(result.unfrozen)})")
     print(f"wrote {result.model_dir} (model.onnx, model.json, report.md, confusion.png)")
     if args.json:
         print(json.dumps(result.summary()))
