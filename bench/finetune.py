@@ -8,7 +8,10 @@ directory, then times ``classify()`` of the base EfficientNet-Lite0 and of the f
 model on the same three crops, round-robin, same backend and threads.
 
     .venv/bin/python bench/finetune.py [--classes 5] [--per-class 50] [--held-out 20]
-        [--repeats 30] [--keep-imagenet] [--json]
+        [--repeats 30] [--keep-imagenet] [--unfreeze-blocks N] [--unfreeze-epochs E] [--json]
+
+``--unfreeze-blocks N`` (and ``--unfreeze-epochs``) are passed to ``lcfusion finetune``: the
+network's last N stages fine-tuned after the head, for the row beside the frozen default.
 
 With ``--keep-imagenet`` the model keeps the 1000 ImageNet classes, and the JSON also
 gives ``objects_top1_unchanged``: of the photos in ``../shared/data/objects`` (when present),
@@ -60,6 +63,8 @@ def main() -> int:
     parser.add_argument("--held-out", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--keep-imagenet", action="store_true")
+    parser.add_argument("--unfreeze-blocks", type=int, default=0)
+    parser.add_argument("--unfreeze-epochs", type=int, default=5)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -71,7 +76,9 @@ def main() -> int:
         start = time.perf_counter()
         run = subprocess.run(
             [sys.executable, "-m", "lcfusion", "finetune", str(data), "--out", str(root / "m"),
-             "--json", *(["--keep-imagenet"] if args.keep_imagenet else [])],
+             "--json", *(["--keep-imagenet"] if args.keep_imagenet else []),
+             "--unfreeze-blocks", str(args.unfreeze_blocks),
+             "--unfreeze-epochs", str(args.unfreeze_epochs)],
             env=env, capture_output=True, text=True, check=True,
         )  # fmt: skip
         wall = time.perf_counter() - start
@@ -114,6 +121,8 @@ def main() -> int:
         "classify_ms_finetuned": round(tuned_ms, 2),
         "cost_ratio": round(tuned_ms / base_ms, 3),
         "keep_imagenet": args.keep_imagenet,
+        "unfreeze_blocks": args.unfreeze_blocks,
+        "unfreeze_epochs": args.unfreeze_epochs if args.unfreeze_blocks else None,
         "objects_top1_unchanged": unchanged,
         "objects": len(objects),
         "load_average": [round(x, 2) for x in os.getloadavg()],
