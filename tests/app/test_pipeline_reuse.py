@@ -10,6 +10,7 @@ from tests.fakes import BLUE, RED, FakeClassifier, by_colour
 
 from lcfusion.adapters.sim.synthetic_scene import Poster, SyntheticScene, make_scene
 from lcfusion.app.pipeline import DetectionPipeline, PipelineConfig, ReuseConfig
+from lcfusion.core.box_refinement import refine_box
 from lcfusion.core.frames import FrameResult
 from lcfusion.core.types import LaserScan
 
@@ -71,6 +72,37 @@ def test_static_scene_is_classified_once_with_identical_detections(
     expected = summary(fresh.detect(still.scan, still.image))
     assert len(expected) == 2
     assert all(summary(r) == expected for r in results)
+
+
+@pytest.mark.parametrize(("classify", "refined_per_frame"), [("proposals", 0), ("both", 2)])
+def test_a_reused_cluster_keeps_its_refined_box_unless_the_refined_crop_is_classified(
+    still: SyntheticScene,
+    monkeypatch: pytest.MonkeyPatch,
+    classify: str,
+    refined_per_frame: int,
+) -> None:
+    from lcfusion.app import pipeline as module
+
+    calls: list[int] = []
+
+    def counted(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        return refine_box(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(module, "refine_box", counted)
+    detector = pipeline(
+        still,
+        FakeClassifier(by_colour),
+        reuse=True,
+        proposals={"refinement": {"classify": classify}},
+    )
+    first = detector.detect(at(still.scan, 0.0), still.image)
+    assert len(calls) == 2  # one refined box per poster
+    later = [detector.detect(at(still.scan, 0.1 * k), still.image) for k in (1, 2)]
+    assert len(calls) == 2 + 2 * refined_per_frame
+    assert all(r.n_reused == 2 for r in later)
+    assert all(summary(r) == summary(first) for r in later)
+    assert all(d.voted_box is not None for d in first.detections) == (classify == "proposals")
 
 
 def test_a_moved_object_is_classified_again_and_only_it(still: SyntheticScene) -> None:

@@ -146,12 +146,14 @@ class _Stopwatch:
 
 @dataclass(frozen=True, eq=False)
 class _Classified:
-    """A cluster's classification kept for reuse: where it was, its boxes, its predictions."""
+    """A cluster's classification kept for reuse: where it was, its boxes, its predictions,
+    and the box it reported when that is not one of them (the refined box)."""
 
     centroid_laser_m: tuple[float, float, float]
     boxes: tuple[tuple[int, int, int, int], ...]
     predictions: tuple[Prediction, ...]
     stamp_s: float
+    reported: BoxProposal | None
 
 
 def _xyxy(box: BoxProposal) -> tuple[int, int, int, int]:
@@ -253,10 +255,28 @@ class DetectionPipeline:
             return FrameResult(scan.stamp_s, clusters, [], [], watch.finish())
         selected = select_clusters(clusters, config.selection)
         watch.lap("select")
-        boxed = [self._boxes(cluster, image) for cluster in selected]
+        proposed = [
+            propose_boxes(cluster, self._camera, self._extrinsic, config.proposals)
+            for cluster in selected
+        ]
+        proposals = config.proposals
+        if proposals.mode == "refined" and proposals.refinement.classify == "proposals":
+            # What is classified does not depend on the refined box, so reuse is decided on
+            # the proposals, and a reused cluster keeps its refined box too.
+            reused = self._reusable(scan.stamp_s, selected, proposed)
+            boxed = [
+                (boxes, hit.reported) if hit is not None else self._boxes(cluster, image, boxes)
+                for cluster, boxes, hit in zip(selected, proposed, reused, strict=True)
+            ]
+        else:
+            boxed = [
+                self._boxes(cluster, image, boxes)
+                for cluster, boxes in zip(selected, proposed, strict=True)
+            ]
+            reused = self._reusable(scan.stamp_s, selected, [boxes for boxes, _ in boxed])
         boxes_per_cluster = [boxes for boxes, _ in boxed]
+        reported = [box for _, box in boxed]
         watch.lap("proposals")
-        reused = self._reusable(scan.stamp_s, selected, boxes_per_cluster)
         # Identical boxes (e.g. tall boxes clamped at the image's top edge) are the same crop:
         # each distinct box is classified once.
         distinct: dict[tuple[int, int, int, int], int] = {}
@@ -280,8 +300,9 @@ class DetectionPipeline:
                 )
             fresh = [unique[slot] for slot in slots]
         watch.lap("classify")
-        predictions = self._merge(scan.stamp_s, selected, boxes_per_cluster, reused, fresh)
-        reported = [box for _, box in boxed]
+        predictions = self._merge(
+            scan.stamp_s, selected, boxes_per_cluster, reported, reused, fresh
+        )
         detections = self._vote_all(selected, boxes_per_cluster, predictions, reported)
         watch.lap("vote")
         n_reused = sum(hit is not None for hit in reused)
@@ -290,9 +311,10 @@ class DetectionPipeline:
         )
 
     def _boxes(
-        self, cluster: Cluster, image: UInt8Image
+        self, cluster: Cluster, image: UInt8Image, boxes: list[BoxProposal]
     ) -> tuple[list[BoxProposal], BoxProposal | None]:
-        """The boxes to classify for one cluster (in voting order) and the box to report.
+        """The boxes to classify for one cluster (in voting order) and the box to report,
+        given its proposals (``boxes``).
 
         ``proposals.mode: thesis`` — the proposals of :func:`propose_boxes`, and the voted one
         is reported (``None`` here). ``refined`` — the refined box is reported; what is
@@ -303,7 +325,6 @@ class DetectionPipeline:
         objects.
         """
         proposals = self._config.proposals
-        boxes = propose_boxes(cluster, self._camera, self._extrinsic, proposals)
         if proposals.mode != "refined" or not boxes:
             return boxes, None
         refined = refine_box(
@@ -362,6 +383,7 @@ class DetectionPipeline:
         stamp_s: float,
         selected: Sequence[Cluster],
         boxes_per_cluster: Sequence[Sequence[BoxProposal]],
+        reported: Sequence[BoxProposal | None],
         reused: Sequence[_Classified | None],
         fresh: Sequence[Prediction],
     ) -> list[Prediction]:
@@ -370,7 +392,9 @@ class DetectionPipeline:
         predictions: list[Prediction] = []
         cache: list[_Classified] = []
         start = 0
-        for cluster, boxes, hit in zip(selected, boxes_per_cluster, reused, strict=True):
+        for cluster, boxes, report, hit in zip(
+            selected, boxes_per_cluster, reported, reused, strict=True
+        ):
             if hit is not None:
                 # Unchanged: the entry keeps where and when the cluster was classified.
                 predictions.extend(hit.predictions)
@@ -381,7 +405,8 @@ class DetectionPipeline:
             predictions.extend(mine)
             if enabled and boxes:
                 x, y, z = cluster.centroid_laser_m.tolist()
-                cache.append(_Classified((x, y, z), _box_key(boxes), tuple(mine), stamp_s))
+                entry = _Classified((x, y, z), _box_key(boxes), tuple(mine), stamp_s, report)
+                cache.append(entry)
         if enabled:
             self._previous = cache
         return predictions
