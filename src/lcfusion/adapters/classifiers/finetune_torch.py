@@ -476,7 +476,8 @@ def tune_last_blocks(
         )
     if epochs < 1:
         raise ClassifierError(f"--unfreeze-epochs must be >= 1, got {epochs}")
-    module = copy.deepcopy(features.module).eval()
+    module = copy.deepcopy(features.module)
+    module.eval()
     stages = _stages(module)
     cut = len(stages) - blocks
     frozen = torch.nn.Sequential(module.conv_stem, module.bn1, *(s for _, s in stages[:cut]))
