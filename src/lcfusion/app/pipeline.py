@@ -255,11 +255,10 @@ class DetectionPipeline:
             return FrameResult(scan.stamp_s, clusters, [], [], watch.finish())
         selected = select_clusters(clusters, config.selection)
         watch.lap("select")
-        proposed = [
-            propose_boxes(cluster, self._camera, self._extrinsic, config.proposals)
-            for cluster in selected
-        ]
         proposals = config.proposals
+        proposed = [
+            propose_boxes(cluster, self._camera, self._extrinsic, proposals) for cluster in selected
+        ]
         if proposals.mode == "refined" and proposals.refinement.classify == "proposals":
             # What is classified does not depend on the refined box, so reuse is decided on
             # the proposals, and a reused cluster keeps its refined box too.
