@@ -606,7 +606,7 @@ class Detection:
         bearing_rad: bearing of the cluster centroid in the laser frame, radians.
         cluster: the laser cluster the detection belongs to.
         scheme: the voting scheme that produced it (``"cumulative"`` or ``"simple"``).
-        probability: the chosen box's probability for ``label``.
+        probability: the voted box's probability for ``label``.
         class_scores: every label's probabilities summed over the boxes' top-k, highest
             first (the cumulative tally, whatever ``scheme`` chose; a track's vote adds it
             up over the track's life), or empty.
