@@ -91,11 +91,8 @@ class WarmingLocaliser:
         z_m: float = 0.0,
     ) -> list[Cluster]:
         """The clusters of ``scan``, nearest first (see :class:`~lcfusion.core.ports.Localiser`)."""
-        compiled = self._compiled
-        if compiled is not None:
-            return compiled(scan, extrinsic, camera, config, z_m)
-        clusters = numpy_localise(scan, extrinsic, camera, config, z_m)
-        if self._thread is None:
+        clusters = self.engine(scan, extrinsic, camera, config, z_m)
+        if self._thread is None:  # after the first scan's clusters, not before
             self.start()
         return clusters
 
