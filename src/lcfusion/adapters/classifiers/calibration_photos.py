@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lcfusion.adapters.formats.image import bundled_photo
 from lcfusion.core.types import UInt8Image
 
 __all__ = ["PHOTOS", "photo_crops"]
@@ -29,12 +30,10 @@ PHOTOS = (
 
 def photo_crops(per_photo: int = 40, seed: int = 0) -> list[UInt8Image]:
     """Each photo (RGB uint8) and ``per_photo`` random crops of it (20–100 % of each side)."""
-    from skimage import data
-
     rng = np.random.default_rng(seed)
     crops: list[UInt8Image] = []
     for name in PHOTOS:
-        photo = np.ascontiguousarray(np.asarray(getattr(data, name)(), dtype=np.uint8)[..., :3])
+        photo = bundled_photo(name)
         height, width = photo.shape[:2]
         crops.append(photo)
         for _ in range(per_photo):

@@ -44,6 +44,7 @@ from lcfusion.adapters.classifiers.catalog import (
 from lcfusion.adapters.classifiers.export import ExportReport, check_crops, export_onnx
 from lcfusion.adapters.classifiers.onnx_runtime import OnnxClassifier
 from lcfusion.adapters.classifiers.torch_models import TorchClassifier, build_efficientnet_lite0
+from lcfusion.adapters.formats.image import bundled_photo
 from lcfusion.core.open_set import prototype_similarity
 from lcfusion.core.preprocessing import Float32Array, ModelSpec, Preprocessing, preprocess_batch
 from lcfusion.core.types import UInt8Image
@@ -539,15 +540,7 @@ def tune_last_blocks(
 def negative_photos() -> list[UInt8Image]:
     """Photos of everyday things (scikit-image's bundled ones), RGB: negatives for
     ``--keep-imagenet``."""
-    from skimage import data
-
-    photos: list[UInt8Image] = []
-    for name in _NEGATIVE_PHOTOS:
-        image = np.asarray(getattr(data, name)())
-        if image.ndim == 2:
-            image = np.repeat(image[:, :, None], 3, axis=2)
-        photos.append(np.ascontiguousarray(image[:, :, :3], dtype=np.uint8))
-    return photos
+    return [bundled_photo(name) for name in _NEGATIVE_PHOTOS]
 
 
 def export_finetuned(

@@ -19,7 +19,7 @@ from lcfusion.adapters.formats.image_header import HEADER_BYTES, check_pixel_lim
 from lcfusion.core.types import UInt8Image, rgb_image
 from lcfusion.errors import ImageError
 
-__all__ = ["ImageFormat", "encode_image_rgb", "load_image_rgb", "save_image_rgb"]
+__all__ = ["ImageFormat", "bundled_photo", "encode_image_rgb", "load_image_rgb", "save_image_rgb"]
 
 #: The in-memory encodings of :func:`encode_image_rgb`.
 ImageFormat = Literal["jpeg", "png"]
@@ -104,3 +104,16 @@ def encode_image_rgb(image: UInt8Image, fmt: ImageFormat = "jpeg") -> bytes:
     if not ok:
         raise ImageError(f"OpenCV could not encode a {array.shape} image as {fmt}")
     return bytes(encoded.tobytes())
+
+
+def bundled_photo(name: str) -> UInt8Image:
+    """scikit-image's bundled picture ``name`` (a ``skimage.data`` function; nothing is
+    downloaded) as uint8 RGB, H×W×3: a grey one repeated into three channels, an alpha
+    channel dropped, each value cast to uint8 as it is (a boolean picture reads 0 and 1)."""
+    from skimage import data
+
+    image = np.asarray(getattr(data, name)())
+    if image.ndim == 2:
+        image = np.repeat(image[:, :, None], 3, axis=2)
+    photo: UInt8Image = np.ascontiguousarray(image[:, :, :3], dtype=np.uint8)
+    return photo
