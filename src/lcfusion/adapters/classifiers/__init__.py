@@ -61,6 +61,9 @@ BACKENDS: tuple[str, ...] = ("auto", "torch", "onnx", "openvino")
 
 _log = logging.getLogger(__name__)
 
+#: The precisions only OpenVINO runs (on the CPU).
+OPENVINO_PRECISIONS = ("bf16", "int8")
+
 
 def onnx_runtime_available() -> bool:
     """True when ``onnxruntime`` can be imported (without importing it)."""
@@ -183,7 +186,7 @@ def load_classifier(
         raise ClassifierError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if precision not in PRECISIONS:
         raise ClassifierError(f"precision must be one of {PRECISIONS}, got {precision!r}")
-    if precision in ("bf16", "int8") and backend in ("torch", "onnx"):
+    if precision in OPENVINO_PRECISIONS and backend in ("torch", "onnx"):
         raise ClassifierError(
             f"precision {precision!r} needs the OpenVINO backend; backend {backend!r} runs f32 only"
         )
@@ -211,7 +214,9 @@ def load_classifier(
     order = _auto_order(device, precision, is_file) if backend == "auto" else [backend]
     if not order:
         needs = (
-            "openvino, on the CPU" if precision in ("bf16", "int8") else "openvino or onnxruntime"
+            "openvino, on the CPU"
+            if precision in OPENVINO_PRECISIONS
+            else "openvino or onnxruntime"
         )
         raise ClassifierError(
             f"{text} with device {device!r} and precision {precision!r} needs {needs} "
@@ -247,7 +252,7 @@ def _auto_order(device: str, precision: str, is_file: bool) -> list[str]:
     order = []
     if device != "cuda" and openvino_available():
         order.append("openvino")
-    if precision not in ("bf16", "int8"):
+    if precision not in OPENVINO_PRECISIONS:
         if onnx_runtime_available() and (device != "cuda" or _onnx_runtime_has_cuda()):
             order.append("onnx")
         if not is_file:
