@@ -143,18 +143,21 @@ def test_a_cluster_out_of_view_has_no_refined_box() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(
-    distance=st.floats(0.6, 6.0),
+    distance=st.floats(0.3, 6.0),
     centre_deg=st.floats(-40.0, 40.0),
     half_deg=st.floats(1.0, 15.0),
+    laser_height=st.floats(0.02, 1.0),
     seed=st.integers(0, 10_000),
 )
 def test_the_box_lies_in_the_image_and_holds_the_projected_cluster(
-    distance: float, centre_deg: float, half_deg: float, seed: int
+    distance: float, centre_deg: float, half_deg: float, laser_height: float, seed: int
 ) -> None:
+    """Any range and scan height, including a near object whose lowest allowed top is
+    already above the image (no candidate top edge in view)."""
     cluster = _cluster(distance, centre_deg - half_deg, centre_deg + half_deg)
     rng = np.random.default_rng(seed)
     image = rng.integers(0, 256, (CAMERA.height_px, CAMERA.width_px, 3)).astype(np.uint8)
-    box = refine_box(cluster, image, CAMERA, LASER_TO_OPTICAL, LASER_HEIGHT_M)
+    box = refine_box(cluster, image, CAMERA, LASER_TO_OPTICAL, laser_height)
     if cluster.pixel_span_u is None:
         assert box is None
         return
@@ -167,6 +170,17 @@ def test_the_box_lies_in_the_image_and_holds_the_projected_cluster(
     assert np.all(uv[:, 0] <= box.x1 - 0.5)
     assert np.all(uv[:, 1] >= box.y0 - 0.5)
     assert np.all(uv[:, 1] <= box.y1 - 0.5)
+
+
+def test_a_near_object_whose_every_top_is_above_the_image_is_boxed_to_the_image_top() -> None:
+    # 1.2 m away, the lowest allowed top (1.6 m above the floor) is 0.8 m above the camera:
+    # above the image's top edge, while the scan line is in view.
+    cluster = _cluster(1.2, -10.0, 10.0)
+    config = RefinementConfig(min_object_height_m=1.6, max_object_height_m=2.0)
+    image = _scene(_face_rect(1.2, -10.0, 10.0, 1.9))
+    box = refine_box(cluster, image, CAMERA, LASER_TO_OPTICAL, LASER_HEIGHT_M, config)
+    assert box is not None
+    assert box.y0 == 0
 
 
 def test_the_height_limits_must_be_ordered() -> None:

@@ -45,6 +45,7 @@ from lcfusion.core.types import (
     Cluster,
     Extrinsic,
     FloatArray,
+    IntArray,
     UInt8Image,
 )
 
@@ -112,6 +113,27 @@ def _row_minima(v: FloatArray) -> FloatArray:
     return minima
 
 
+def _finite_min(v: FloatArray) -> float:
+    """The smallest finite value of ``v`` (NaN when it has none), without ``np.nanmin``'s
+    copy and warning."""
+    return float(np.fmin.reduce(v, axis=None))
+
+
+def _finite_max(v: FloatArray) -> float:
+    """The largest finite value of ``v`` (NaN when it has none)."""
+    return float(np.fmax.reduce(v, axis=None))
+
+
+def _even_indices(start: int, stop: int, count: int) -> IntArray:
+    """``count`` integers evenly spaced from ``start`` to ``stop`` (inclusive, truncated):
+    ``np.linspace(start, stop, count).astype(np.int64)``, without linspace where they are
+    consecutive."""
+    if count == stop - start + 1:
+        return np.arange(start, stop + 1)
+    indices: IntArray = np.linspace(start, stop, count).astype(np.int64)
+    return indices
+
+
 def _row_medians(v: FloatArray) -> FloatArray:
     """Each row's median of its finite values (every row has one): ``np.nanmedian(v, axis=1)``
     without its masked-array path, which cost a third of a refined box."""
@@ -142,14 +164,17 @@ def _edge_top(
 
     Only the rectangle the polylines cover (one pixel of margin) is read.
     """
-    finite = np.isfinite(u) & np.isfinite(v)
-    if not np.any(finite):
+    # u and v are NaN together (a point behind the camera).
+    v_min = _finite_min(v)
+    if math.isnan(v_min):
         return None
     img_h, img_w = image.shape[:2]
-    r0 = min(max(math.floor(float(v[finite].min())) - 2, 0), img_h - 1)
-    r1 = min(max(math.ceil(float(v[finite].max())) + 3, r0 + 1), img_h)
-    c0 = min(max(math.floor(float(u[finite].min())) - 1, 0), img_w - 1)
-    c1 = min(max(math.ceil(float(u[finite].max())) + 2, c0 + 1), img_w)
+    r0 = min(max(math.floor(v_min) - 2, 0), img_h - 1)
+    r1 = min(max(math.ceil(_finite_max(v)) + 3, r0 + 1), img_h)
+    if r1 - r0 < 3:
+        return None  # every candidate's top edge above (or below) the image: no gradient
+    c0 = min(max(math.floor(_finite_min(u)) - 1, 0), img_w - 1)
+    c1 = min(max(math.ceil(_finite_max(u)) + 2, c0 + 1), img_w)
     gray = cv2.cvtColor(np.ascontiguousarray(image[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY)
     u = u - c0
     v = v - r0
@@ -165,12 +190,11 @@ def _edge_top(
     rows = np.round(v)
     cols = np.round(u)
     inside = np.isfinite(rows) & (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-    share = inside.mean(axis=1)
     rows_i = np.where(inside, rows, 0).astype(np.int64)
     cols_i = np.where(inside, cols, 0).astype(np.int64)
     values = np.where(inside, gradient[rows_i, cols_i].astype(np.float64), np.nan)
     scores = np.full(values.shape[0], -1.0)
-    usable = share >= 0.5
+    usable = 2 * np.count_nonzero(inside, axis=1) >= inside.shape[1]
     if not np.any(usable):
         return None
     scores[usable] = _row_medians(values[usable])
@@ -178,7 +202,7 @@ def _edge_top(
     if best <= 0.0:
         return None
     # Strong: near the best, and well above the typical candidate (noise on a plain wall).
-    typical = float(np.median(scores[usable]))
+    typical = float(_row_medians(scores[None, usable])[0])
     strong = np.flatnonzero(scores >= max(config.edge_fraction * best, 2.0 * typical))
     if strong.size == 0:
         return None
@@ -198,22 +222,22 @@ def _contrast_top(
     # Rows every stride_px (more apart on tall spans), at most _MAX_SAMPLES columns.
     stride = max(config.stride_px, math.ceil((y_high + 1 - y_low) / _MAX_SAMPLES))
     rows = slice(y_low, y_high + 1, stride)
-    strips = [image[rows, max(0, x0 - flank) : x0], image[rows, x1 : min(width, x1 + flank)]]
-    samples = [
-        strip[
-            :,
-            np.linspace(0, strip.shape[1] - 1, min(config.flank_samples, strip.shape[1])).astype(
-                np.int64
-            ),
-        ]
-        for strip in strips
-        if strip.shape[1] >= _MIN_FLANK_PX
+    # The sampled columns of the background strips left and right, then the object's; the
+    # object's are distinct (at most one per column).
+    strips = [(max(0, x0 - flank), x0), (x1, min(width, x1 + flank))]
+    sampled = [
+        first + _even_indices(0, last - first - 1, min(config.flank_samples, last - first))
+        for first, last in strips
+        if last - first >= _MIN_FLANK_PX
     ]
-    columns = np.unique(np.linspace(x0, x1 - 1, min(_MAX_SAMPLES, x1 - x0)).astype(np.int64))
-    span = image[rows][:, columns].astype(np.float32)
-    if not samples or span.shape[0] < 2 or span.shape[1] == 0:
+    if not sampled or x1 <= x0:
         return None
-    background = np.concatenate(samples, axis=1).astype(np.float32)
+    n_background = sum(index.size for index in sampled)
+    columns = np.concatenate([*sampled, _even_indices(x0, x1 - 1, min(_MAX_SAMPLES, x1 - x0))])
+    pixels = image[rows][:, columns].astype(np.float32)
+    background, span = pixels[:, :n_background], pixels[:, n_background:]
+    if span.shape[0] < 2:
+        return None
     # Per row, |a − b|² = |a|² + (|b|² − 2 a·b), the bracket minimised over the samples b
     # (one batched product, samples × columns): exact, for the colours are integers and
     # every term stays below 2²⁴.
@@ -221,7 +245,7 @@ def _contrast_top(
     products *= -2.0
     products += np.einsum("rsk,rsk->rs", background, background)[:, :, None]
     nearest2 = products.min(axis=1) + np.einsum("rck,rck->rc", span, span)
-    unlike = np.mean(nearest2 > config.colour_threshold**2, axis=1)
+    unlike = np.count_nonzero(nearest2 > config.colour_threshold**2, axis=1) / span.shape[1]
     n = unlike.size
     total = np.concatenate([[0.0], np.cumsum(unlike)])
     total2 = np.concatenate([[0.0], np.cumsum(unlike * unlike)])
@@ -279,10 +303,12 @@ def refine_box(
     x0 = min(max(math.floor(u_min + 0.5), 0), width - 1)
     x1 = min(max(math.ceil(u_max + 0.5), x0 + 1), width)
     seen = np.isfinite(scan_v)
-    y_scan = math.floor(float(np.nanmin(scan_v))) if np.any(seen) else None
-    y_scan_low = math.ceil(float(np.nanmax(scan_v))) if np.any(seen) else 0
-    y_floor = float(np.nanmax(floor_v)) if np.any(np.isfinite(floor_v)) else float(height)
-    y_limit = math.floor(float(np.nanmin(lifted_v))) if np.any(np.isfinite(lifted_v)) else 0
+    y_scan = math.floor(_finite_min(scan_v)) if np.any(seen) else None
+    y_scan_low = math.ceil(_finite_max(scan_v)) if np.any(seen) else 0
+    floor_max = _finite_max(floor_v)
+    y_floor = float(height) if math.isnan(floor_max) else floor_max
+    limit = _finite_min(lifted_v)
+    y_limit = 0 if math.isnan(limit) else math.floor(limit)
     y_limit = min(max(y_limit, 0), height - 1)
     y_scan = height - 1 if y_scan is None else min(max(y_scan, 0), height - 1)
 
