@@ -186,3 +186,34 @@ def test_a_near_object_whose_every_top_is_above_the_image_is_boxed_to_the_image_
 def test_the_height_limits_must_be_ordered() -> None:
     with pytest.raises(ValueError, match="max_object_height_m"):
         RefinementConfig(min_object_height_m=1.0, max_object_height_m=0.5)
+
+
+def test_a_line_running_on_behind_the_object_is_not_taken_for_its_top() -> None:
+    # A dark band across the whole wall high above the object (a wall's edge under the
+    # ceiling, a shelf): the strongest high edge, but it runs on beside the object too.
+    cluster = _cluster(3.0, -6.0, 6.0)
+    rect = _face_rect(3.0, -6.0, 6.0, 0.6)
+    image = _scene(rect)
+    image[: rect[1] - 60] = (40, 40, 45)
+    box = _refined(cluster, image)
+    assert abs(box[1] - rect[1]) <= 4, (box, rect)
+
+
+def test_the_top_lies_on_the_object_edge_row_not_up_to_a_candidate_spacing_above() -> None:
+    cluster = _cluster(1.5, -12.0, 12.0)  # near: candidate tops ≈ 7 px apart
+    rect = _face_rect(1.5, -12.0, 12.0, 0.8)
+    edge_only = RefinementConfig(min_contrast=1.0)  # the background cue never answers
+    box = refine_box(cluster, _scene(rect), CAMERA, LASER_TO_OPTICAL, LASER_HEIGHT_M, edge_only)
+    assert box is not None
+    assert abs(box.y0 - rect[1]) <= 2, (box, rect)
+
+
+def test_an_object_taller_than_the_view_is_boxed_to_the_image_top() -> None:
+    cluster = _cluster(1.2, -10.0, 10.0)
+    rect = _face_rect(1.2, -10.0, 10.0, 1.9)
+    assert rect[1] == 0
+    image = _scene(rect, (180, 150, 60))
+    # A poster with a horizon: a strong edge across the object inside it, not its top.
+    image[: rect[3] // 2, rect[0] : rect[2]] = (40, 90, 200)
+    box = _refined(cluster, image)
+    assert box[1] == 0, (box, rect)

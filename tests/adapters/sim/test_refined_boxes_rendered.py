@@ -1,8 +1,8 @@
 """Refined boxes on rendered simulator frames, against the segmentation's ground-truth boxes.
 
-The tops are not checked here: in this small room the edge cue can take the wall's line
-under the ceiling for the top, and an object taller than the view is cut (see the closing
-remarks of docs/detection.md, "Refined boxes")."""
+The small room's wall meets the ceiling in a strong line above the objects, and one object
+is taller than the view: the tops must find neither the line nor a cut below the image's top
+edge (docs/detection.md, "Refined boxes")."""
 
 from __future__ import annotations
 
@@ -103,3 +103,17 @@ def test_on_rendered_frames_the_laser_gives_each_refined_box_its_sides_and_botto
         assert abs(box.y1 - y1) <= 3, (box, (x0, y1, x1))
         assert abs(box.x0 - x0) <= margin, (box, (x0, x1))
         assert abs(box.x1 - x1) <= margin, (box, (x0, x1))
+
+
+@pytest.mark.sim
+@pytest.mark.usefixtures("can_render")
+def test_on_rendered_frames_the_refined_tops_meet_the_objects_tops(
+    empty_room: Callable[..., Scenario],
+) -> None:
+    pairs = _matched(_scenario(empty_room))
+    errors = np.array([abs(detection.box.y0 - y0) for detection, (_, y0, _, _) in pairs])
+    assert np.median(errors) <= 3, errors
+    assert np.mean(errors <= 8) >= 0.9, errors
+    tall = [d.box.y0 for d, (_, y0, _, _) in pairs if y0 == 0]  # taller than the view
+    assert tall, "the tall object is matched in some frame"
+    assert all(top == 0 for top in tall), tall
