@@ -59,7 +59,7 @@ __all__ = ["RefinementConfig", "refine_box"]
 
 #: At most this many of a cluster's points (evenly spaced in scan order) trace the candidate
 #: tops (all of them give the box's bottom and sides).
-_MAX_POINTS = 16
+_MAX_POINTS = 24
 #: A background strip narrower than this (cut by the image's side) is not used, pixels.
 _MIN_FLANK_PX = 4
 #: The contrast cue reads at most this many rows and columns of the object (evenly spaced).
