@@ -183,8 +183,7 @@ def _lifted_pixels(
     projection = project_points(
         extrinsic.laser_to_camera.apply(every), camera, extrinsic.convention
     )
-    uv = np.where(projection.in_front[:, None], projection.uv_px, np.nan)
-    u, v = uv[:, 0], uv[:, 1]
+    u, v = projection.uv_px[:, 0], projection.uv_px[:, 1]  # NaN where not in front
     return u[: k * n].reshape(k, n), v[: k * n].reshape(k, n), u[k * n :], v[k * n :]
 
 
@@ -192,7 +191,7 @@ def _gather(image: UInt8Image, rows: FloatArray, cols: FloatArray) -> tuple[Floa
     """``image[rows, cols]`` as floats (NaN where a position is not finite or outside the
     image) and the mask of the positions inside."""
     height, width = image.shape[:2]
-    inside = np.isfinite(rows) & (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)  # False where NaN
     rows_i = np.where(inside, rows, 0).astype(np.int64)
     cols_i = np.where(inside, cols, 0).astype(np.int64)
     values: FloatArray = np.where(inside, image[rows_i, cols_i].astype(np.float64), np.nan)
@@ -212,16 +211,16 @@ def _background_lines(
     top edge). 0 where no strip is wide enough."""
     height = gradient.shape[0]
     k = rows.shape[0]
-    ends = (
-        np.argmin(np.where(np.isfinite(cols), cols, np.inf), axis=1),
-        np.argmax(np.where(np.isfinite(cols), cols, -np.inf), axis=1),
+    ends = (  # NaN (behind the camera) is never an end
+        np.argmin(np.fmin(cols, np.inf), axis=1),
+        np.argmax(np.fmax(cols, -np.inf), axis=1),
     )
     sides = []
     for end, (first, last) in zip(ends, strips, strict=True):
         if last - first < _MIN_FLANK_PX:
             continue
         row = rows[np.arange(k), end]
-        valid = np.isfinite(row) & (row >= 0) & (row < height)
+        valid = (row >= 0) & (row < height)  # False where NaN
         medians = _row_medians(
             gradient[np.where(valid, row, 0).astype(np.int64), first:last].astype(np.float64)
         )
@@ -268,7 +267,8 @@ def _edge_top(
     # Slack up and down of half the rows between successive candidates (and one for the
     # rounding), so that an edge between two candidates' polylines is not missed.
     tops = _row_minima(v)
-    steps = np.abs(np.diff(tops[np.isfinite(tops)]))
+    tops = tops[np.isfinite(tops)]
+    steps = np.abs(tops[1:] - tops[:-1])
     slack = 1 + (math.ceil(float(steps.max()) / 2.0) if steps.size else 0)
     gradient: UInt8Image = np.asarray(
         cv2.dilate(difference, np.ones((2 * slack + 1, 1), dtype=np.uint8)), dtype=np.uint8
@@ -354,7 +354,7 @@ def _contrast_top(
     unlike = np.count_nonzero(nearest2 > config.colour_threshold**2, axis=1) / span.shape[1]
     fills = bool(
         y_low == 0
-        and unlike[:_TOP_ROWS].mean() >= _OBJECT_LIKE
+        and float(unlike[:_TOP_ROWS].sum()) >= _OBJECT_LIKE * min(_TOP_ROWS, unlike.size)
         and np.quantile(unlike, 0.1) >= _BACKGROUND_LIKE
     )
     n = unlike.size
@@ -388,7 +388,8 @@ def refine_box(
     no point in front of the camera. The box (x1, y1 exclusive) lies in the image and holds
     every in-view pixel of the projected cluster.
     """
-    config = config or RefinementConfig()
+    if config is None:
+        config = RefinementConfig()
     if cluster.pixel_span_u is None:
         return None
     height, width = image.shape[:2]
@@ -401,14 +402,16 @@ def refine_box(
     # Every point of the cluster on the floor and in the scan plane (laser-frame z), for the
     # box's bottom and sides; the traced points at the scan plane and each candidate height.
     outline = np.concatenate([every, every])
-    outline[:, 2] = np.repeat([-laser_height_m, 0.0], every.shape[0])
+    n_every = every.shape[0]
+    outline[:n_every, 2] = -laser_height_m
+    outline[n_every:, 2] = 0.0
     u_all, v_all, outline_u, outline_v = _lifted_pixels(
         points, np.concatenate([[0.0], heights - laser_height_m]), outline, extrinsic, camera
     )
     if math.isnan(_finite_max(u_all[0])):
         return None  # no traced point in front of the camera
-    floor_u, scan_u = np.split(outline_u, 2)
-    floor_v, scan_v = np.split(outline_v, 2)
+    floor_u, scan_u = outline_u[:n_every], outline_u[n_every:]
+    floor_v, scan_v = outline_v[:n_every], outline_v[n_every:]
     # Only the points in the image's columns at the scan line trace the object's top: the
     # rest of a cluster reaching past the image's side has no pixels to score.
     in_columns = (u_all[0] >= -0.5) & (u_all[0] < width - 0.5)  # False where NaN
