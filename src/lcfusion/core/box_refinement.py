@@ -236,12 +236,17 @@ def _background_lines(
 
 
 def _edge_top(
-    image: UInt8Image, u: FloatArray, v: FloatArray, config: RefinementConfig
+    image: UInt8Image,
+    u: FloatArray,
+    v: FloatArray,
+    candidate_tops: FloatArray,
+    config: RefinementConfig,
 ) -> int | None:
     """The highest candidate whose lifted polyline lies on a strong horizontal edge of the
     object's own (not a line running on behind it), at the row that edge lies on; or None.
 
-    Only the rectangle the polylines and the background strips beside them cover is read.
+    ``candidate_tops`` is each polyline's highest row (``_row_minima(v)``). Only the
+    rectangle the polylines and the background strips beside them cover is read.
     """
     # u and v are NaN together (a point behind the camera).
     v_min = _finite_min(v)
@@ -266,8 +271,7 @@ def _edge_top(
     difference[1:-1] = cv2.absdiff(gray[2:], gray[:-2])
     # Slack up and down of half the rows between successive candidates (and one for the
     # rounding), so that an edge between two candidates' polylines is not missed.
-    tops = _row_minima(v)
-    tops = tops[np.isfinite(tops)]
+    tops = candidate_tops[np.isfinite(candidate_tops)]
     steps = np.abs(tops[1:] - tops[:-1])
     slack = 1 + (math.ceil(float(steps.max()) / 2.0) if steps.size else 0)
     gradient: UInt8Image = np.asarray(
@@ -310,7 +314,7 @@ def _edge_top(
     along = np.full(offsets.size, -1.0)
     along[placed] = _row_medians(shifted[placed])
     offset = int(offsets[int(np.argmax(along))])
-    return math.floor(float(np.nanmin(v[candidate]))) + offset + r0
+    return math.floor(float(candidate_tops[candidate])) + offset
 
 
 def _contrast_top(
@@ -352,11 +356,6 @@ def _contrast_top(
     products += np.einsum("rsk,rsk->rs", background, background)[:, :, None]
     nearest2 = products.min(axis=1) + np.einsum("rck,rck->rc", span, span)
     unlike = np.count_nonzero(nearest2 > config.colour_threshold**2, axis=1) / span.shape[1]
-    fills = bool(
-        y_low == 0
-        and float(unlike[:_TOP_ROWS].sum()) >= _OBJECT_LIKE * min(_TOP_ROWS, unlike.size)
-        and np.quantile(unlike, 0.1) >= _BACKGROUND_LIKE
-    )
     n = unlike.size
     total = np.concatenate([[0.0], np.cumsum(unlike)])
     total2 = np.concatenate([[0.0], np.cumsum(unlike * unlike)])
@@ -368,9 +367,40 @@ def _contrast_top(
         total2[n] - total2[split] - below * mean_below**2
     )
     cost = np.where(mean_below - mean_above >= config.min_contrast, cost, np.inf)
-    if not np.any(np.isfinite(cost)):
-        return None, fills
-    return y_low + int(split[int(np.argmin(cost))]) * stride, False
+    if np.any(np.isfinite(cost)):
+        return y_low + int(split[int(np.argmin(cost))]) * stride, False
+    fills = bool(
+        y_low == 0
+        and float(unlike[:_TOP_ROWS].sum()) >= _OBJECT_LIKE * min(_TOP_ROWS, unlike.size)
+        and np.quantile(unlike, 0.1) >= _BACKGROUND_LIKE
+    )
+    return None, fills
+
+
+def _top_row(
+    image: UInt8Image,
+    u: FloatArray,
+    v: FloatArray,
+    candidate_tops: FloatArray,
+    columns: tuple[int, int],
+    span: tuple[int, int],
+    config: RefinementConfig,
+) -> int:
+    """The box's top row from the two cues (see the module docstring), within ``span``: the
+    highest allowed top and the scan line. ``columns`` are the object's (x0, x1 exclusive);
+    ``u``, ``v`` and ``candidate_tops`` the traced points at each candidate height."""
+    y_limit, y_scan = span
+    contrast, fills = (
+        _contrast_top(image, *columns, y_limit, y_scan, config)
+        if y_scan > y_limit
+        else (None, False)
+    )
+    if fills:
+        return y_limit  # taller than the view: the edge cue could only find texture
+    edge = _edge_top(image, u, v, candidate_tops, config)
+    tops = [t for t in (edge, contrast) if t is not None]
+    top = round(sum(tops) / len(tops)) if tops else y_limit
+    return min(max(top, y_limit), y_scan)
 
 
 def refine_box(
@@ -394,9 +424,9 @@ def refine_box(
         return None
     height, width = image.shape[:2]
     every = cluster.points_laser_m
-    points = every
-    if points.shape[0] > _MAX_POINTS:
-        points = points[_even_indices(0, points.shape[0] - 1, _MAX_POINTS)]
+    traced = every
+    if every.shape[0] > _MAX_POINTS:
+        traced = every[_even_indices(0, every.shape[0] - 1, _MAX_POINTS)]
     start = config.min_object_height_m
     heights = np.arange(start, config.max_object_height_m + 1e-9, config.height_step_m)
     # Every point of the cluster on the floor and in the scan plane (laser-frame z), for the
@@ -406,7 +436,7 @@ def refine_box(
     outline[:n_every, 2] = -laser_height_m
     outline[n_every:, 2] = 0.0
     u_all, v_all, outline_u, outline_v = _lifted_pixels(
-        points, np.concatenate([[0.0], heights - laser_height_m]), outline, extrinsic, camera
+        traced, np.concatenate([[0.0], heights - laser_height_m]), outline, extrinsic, camera
     )
     if math.isnan(_finite_max(u_all[0])):
         return None  # no traced point in front of the camera
@@ -431,15 +461,11 @@ def refine_box(
     y_limit = min(max(y_limit, 0), height - 1)
     y_scan = height - 1 if y_scan is None else min(max(y_scan, 0), height - 1)
 
-    contrast, fills = (
-        _contrast_top(image, x0, x1, y_limit, y_scan, config) if y_scan > y_limit else (None, False)
-    )
-    tops = [t for t in (_edge_top(image, lifted_u, lifted_v, config), contrast) if t is not None]
-    top = round(sum(tops) / len(tops)) if tops and not fills else y_limit
-    top = min(max(top, y_limit), y_scan)
+    candidate_tops = _row_minima(lifted_v)
+    top = _top_row(image, lifted_u, lifted_v, candidate_tops, (x0, x1), (y_limit, y_scan), config)
 
     # The prism up to the height whose top edge reaches the chosen row: its extent is the box.
-    reached = np.flatnonzero(_row_minima(lifted_v) <= top)
+    reached = np.flatnonzero(candidate_tops <= top)
     last = int(reached[0]) if reached.size else lifted_v.shape[0] - 1
     extent_u = np.concatenate([floor_u, scan_u, lifted_u[: last + 1].ravel()])
     extent_u = extent_u[np.isfinite(extent_u)]
