@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -81,6 +82,19 @@ def marker_sets(tmp_path: Path) -> tuple[Path, Path]:
     return data, held_out
 
 
+def classify_held_out(
+    held_out: Path, model: Path, top_k: int, capsys: pytest.CaptureFixture[str]
+) -> tuple[list[str], list[dict[str, Any]]]:
+    """``lcfusion classify`` of every held-out view with ``model``: the files, and the
+    results of its ``--json`` line (exit code 0 checked)."""
+    files = [str(p) for p in sorted(held_out.glob("*/*.png"))]
+    argv = ["classify", *files, "--model", str(model), "--top-k", str(top_k), "--json"]
+    assert main(argv) == 0
+    results = last_json(capsys.readouterr().out)["results"]
+    assert isinstance(results, list)
+    return files, results
+
+
 def image(path: Path, value: int = 0) -> Path:
     return save_image_rgb(np.full((8, 8, 3), value, np.uint8), path)
 
@@ -111,10 +125,7 @@ def test_finetune_then_classify_held_out_marker_views(
     assert (metadata["unfrozen_blocks"], report["unfrozen"]) == (0, [])
     assert backbone_changes(model / "model.onnx", cache) == []
 
-    files = [str(p) for p in sorted(held_out.glob("*/*.png"))]
-    assert main(["classify", *files, "--model", str(model), "--top-k", "2", "--json"]) == 0
-    results = last_json(capsys.readouterr().out)["results"]
-    assert isinstance(results, list)
+    files, results = classify_held_out(held_out, model, 2, capsys)
     assert [r["file"] for r in results] == files
     assert [r["top"][0][0] for r in results] == [Path(f).parent.name for f in files]
 
@@ -147,10 +158,7 @@ def test_finetune_with_the_last_block_unfrozen_exports_it_and_classifies_held_ou
     # base's; every earlier stage is in the model as it was.
     assert backbone_changes(model / "model.onnx", cache) == [(1280,), (1280, 320, 1, 1)]
 
-    files = [str(p) for p in sorted(held_out.glob("*/*.png"))]
-    assert main(["classify", *files, "--model", str(model), "--top-k", "1", "--json"]) == 0
-    results = last_json(capsys.readouterr().out)["results"]
-    assert isinstance(results, list)
+    files, results = classify_held_out(held_out, model, 1, capsys)
     assert [r["top"][0][0] for r in results] == [Path(f).parent.name for f in files]
 
 
